@@ -1,0 +1,40 @@
+"""Taichi initialisation: the only place that calls ``ti.init``."""
+
+from __future__ import annotations
+
+import taichi as ti
+
+ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
+
+_state: dict[str, object] = {}
+
+
+def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
+    """Initialise Taichi once per process (f32 state, offline cache on).
+
+    Calling again with different settings re-initialises Taichi, which frees every
+    field allocated before; tests use this to start each case clean.
+    """
+    if arch not in ARCHES:
+        raise ValueError(f"unknown arch {arch!r}; allowed: {', '.join(ARCHES)}")
+    key = (arch, threads, debug)
+    if _state.get("key") == key:
+        return
+    kwargs: dict[str, object] = dict(
+        arch=getattr(ti, arch),
+        default_fp=ti.f32,
+        default_ip=ti.i32,
+        offline_cache=True,
+        debug=debug,
+        log_level=ti.WARN,
+    )
+    if threads > 0:
+        kwargs["cpu_max_num_threads"] = threads
+    ti.init(**kwargs)
+    _state["key"] = key
+
+
+def reset() -> None:
+    """Forget the current initialisation so the next :func:`init` starts afresh."""
+    _state.clear()
+    ti.reset()

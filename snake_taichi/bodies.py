@@ -1,0 +1,389 @@
+"""Metaball chains: springs, bending, contact, the paper's harmonic gait and fluid coupling.
+
+Each metaball is a rigid disc (centre X, angle phi) integrated with velocity Verlet
+like the fluid. Forces on metaball k (all per metaball, gathered without atomics so
+that sums are deterministic):
+- fluid: boundary mode sums the forces on its Akinci boundary particles (and their
+  torque); kernel mode sums the paper-style kernel pair forces (see ``kernel_accel``);
+- springs to its chain neighbours, F = k (d - L0) e + c ((v_j - v_k) . e) e;
+- bending, an angular spring E = kb theta^2 / 2 on the turning angle of each joint;
+- contact, a penalty k_c (R_k + R_j - d) on any overlapping metaball;
+- the gait, F = -A M omega^2 sin(omega t + theta_i) n (paper, section 3.2), with
+  theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail;
+- gravity M g; reflecting walls act on the disc's rim, particle walls by penalty.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from .derived import SPRING_DT, Derived, spring_constants
+from .kernels import Kernel
+from .layout import Chain, Layout
+from .particles import BODY, FLUID, Particles
+from .schema import WALL_NAMES, Scene
+
+CONTACT_FACTOR = 4.0  # contact stiffness / spring stiffness
+KERNEL_BLOCKS = 64  # fluid blocks of the deterministic kernel-mode force reduction
+
+
+@ti.data_oriented
+class Bodies:
+    """All metaballs of a scene, chains stored one after another (head first)."""
+
+    def __init__(
+        self, scene: Scene, der: Derived, layout: Layout, ps: Particles, kernel: Kernel
+    ) -> None:
+        chains = layout.chains
+        self.dim, self.ps, self.W = der.dim, ps, kernel
+        self.n = max(sum(len(c.radii) for c in chains), 1)
+        self.active = bool(chains)
+        self.h, self.rho0, self.c0 = der.h, der.rho0, der.c0
+        self.alpha, self.nu, self.eta2 = scene.sph.alpha, der.nu, 0.01 * der.h * der.h
+        self.gravity = tuple(float(g) for g in scene.sph.gravity)
+        dom = scene.domain
+        self.lower, self.upper = tuple(dom.lower), tuple(dom.upper)
+        self.modes = tuple(getattr(dom.walls, WALL_NAMES[i]) for i in range(2 * self.dim))
+        self.length = tuple(dom.upper[a] - dom.lower[a] for a in range(self.dim))
+        self.periodic = tuple(self.modes[2 * a] == "periodic" for a in range(self.dim))
+        n, dim = self.n, self.dim
+        f32v = lambda: ti.Vector.field(dim, ti.f32, n)  # noqa: E731
+        f32s = lambda: ti.field(ti.f32, n)  # noqa: E731
+        i32s = lambda: ti.field(ti.i32, n)  # noqa: E731
+        # --- state
+        self.X, self.V = f32v(), f32v()  # centre, m (unwrapped); velocity, m/s
+        self.phi, self.omega = f32s(), f32s()  # angle, rad; angular velocity, rad/s
+        # --- forces, refreshed every step
+        self.F = f32v()  # total force, N
+        self.tau = f32s()  # total torque, N m
+        self.Ff = f32v()  # fluid force, N
+        self.Fa = f32v()  # actuation force, N
+        self.power = ti.field(ti.f32, ())  # actuation power sum F_a . V, W
+        # --- constants
+        self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
+        self.phase = f32s()  # gait phase theta_i, rad
+        self.amp, self.w = f32s(), f32s()  # gait amplitude A, m; omega, rad/s
+        self.ramp = f32s()  # ramp-up time, s (0 = none)
+        self.ks, self.cs, self.kb = f32s(), f32s(), f32s()  # N/m, N s/m, N m/rad
+        self.rest = f32s()  # rest distance to the next metaball, m
+        self.prev, self.next = i32s(), i32s()  # chain neighbours, -1 at the ends
+        self.first, self.last = i32s(), i32s()  # first and last metaball of the chain
+        self.internal = i32s()  # 1: remove the chain mean of the actuation
+        self.follow = i32s()  # 1: actuation along the local body normal
+        self.nfix = f32v()  # fixed transverse direction
+        self.kmode = i32s()  # 1: kernel coupling, 0: boundary particles
+        self.kmass = f32s()  # kernel mode: displaced fluid mass rho0 pi R^2, kg
+        self.bp_lo, self.bp_hi = i32s(), i32s()  # pid range of its boundary particles
+        self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
+        self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
+            scene.fluid.enabled
+        )
+        self.has_boundary = any(c.body.coupling == "boundary" for c in chains)
+        self.max_stretch = 0.5
+        self.omega_spring = 0.0
+        if self.active:
+            self._load(der, chains, layout.owner)
+
+    # ------------------------------------------------------------ set-up
+    def _load(self, der: Derived, chains: list[Chain], owner: np.ndarray) -> None:
+        cols: dict[str, list] = {
+            k: []
+            for k in (
+                "X V M I R phase amp w ramp ks cs kb rest prev next first last internal follow "
+                "nfix kmode kmass bp_lo bp_hi"
+            ).split()
+        }
+        k0 = 0
+        omega_max = 0.0
+        for ch in chains:
+            b, g = ch.body, ch.body.gait
+            nb = len(ch.radii)
+            w = 2 * math.pi * g.frequency
+            ks, cs = spring_constants(ch.mass, g.frequency, der.dt_acoustic)
+            ks = b.stiffness if b.stiffness > 0 else ks
+            cs = b.damping if b.damping > 0 else cs
+            omega_max = max(omega_max, math.sqrt(2 * CONTACT_FACTOR * ks / ch.mass))
+            t = ch.tangent
+            nfix = np.array([-t[1], t[0]])
+            for i in range(nb):
+                k = k0 + i
+                theta = -i * g.phase_lag
+                v0 = g.amplitude * w * math.cos(theta) if g.start == "velocity" else 0.0
+                idx = np.nonzero(owner == k)[0]
+                cols["X"].append(ch.centres[i])
+                cols["V"].append(v0 * nfix)
+                cols["M"].append(ch.mass)
+                cols["I"].append(0.5 * ch.mass * ch.radii[i] ** 2)
+                cols["R"].append(ch.radii[i])
+                cols["phase"].append(theta)
+                cols["amp"].append(g.amplitude)
+                cols["w"].append(w)
+                ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
+                cols["ramp"].append(ramp)
+                cols["ks"].append(ks)
+                cols["cs"].append(cs)
+                cols["kb"].append(b.bending)
+                cols["rest"].append(b.spacing)
+                cols["prev"].append(k - 1 if i > 0 else -1)
+                cols["next"].append(k + 1 if i < nb - 1 else -1)
+                cols["first"].append(k0)
+                cols["last"].append(k0 + nb - 1)
+                cols["internal"].append(int(g.internal))
+                cols["follow"].append(int(g.direction == "normal"))
+                cols["nfix"].append(nfix)
+                cols["kmode"].append(int(b.coupling == "kernel"))
+                cols["kmass"].append(der.rho0 * math.pi * ch.radii[i] ** 2)
+                cols["bp_lo"].append(int(idx[0]) if len(idx) else 0)
+                cols["bp_hi"].append(int(idx[-1]) + 1 if len(idx) else 0)
+            k0 += nb
+        self.omega_spring = omega_max
+        for name, values in cols.items():
+            arr = np.asarray(values)
+            field = getattr(self, name)
+            field.from_numpy(arr.astype(np.float32 if field.dtype == ti.f32 else np.int32))
+        self.phi.fill(0.0)
+        self.omega.fill(0.0)
+
+    def dt_limit(self) -> float:
+        """Largest stable step for the springs and contacts, s (inf without bodies)."""
+        return SPRING_DT / self.omega_spring if self.omega_spring > 0 else math.inf
+
+    # ------------------------------------------------------------ kinematics
+    @ti.func
+    def rot(self, phi: ti.f32, d):
+        c, s = ti.cos(phi), ti.sin(phi)
+        return ti.Vector([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+
+    @ti.func
+    def min_image(self, r):
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                r[a] -= self.length[a] * ti.round(r[a] / self.length[a])
+        return r
+
+    @ti.kernel
+    def kick(self, dt: ti.f32):
+        """Half kick: V += F/M dt, omega += tau/I dt."""
+        for k in range(self.n):
+            self.V[k] += self.F[k] / self.M[k] * dt
+            self.omega[k] += self.tau[k] / self.I[k] * dt
+
+    @ti.kernel
+    def drift(self, dt: ti.f32):
+        """Drift the centres and angles; reflecting walls act on each disc's rim."""
+        for k in range(self.n):
+            self.X[k] += self.V[k] * dt
+            self.phi[k] += self.omega[k] * dt
+            for a in ti.static(range(self.dim)):
+                r = self.R[k]
+                if ti.static(self.modes[2 * a] == "reflect"):
+                    if self.X[k][a] < self.lower[a] + r:
+                        self.X[k][a] = 2.0 * (self.lower[a] + r) - self.X[k][a]
+                        self.V[k][a] = ti.abs(self.V[k][a])
+                if ti.static(self.modes[2 * a + 1] == "reflect"):
+                    if self.X[k][a] > self.upper[a] - r:
+                        self.X[k][a] = 2.0 * (self.upper[a] - r) - self.X[k][a]
+                        self.V[k][a] = -ti.abs(self.V[k][a])
+
+    @ti.kernel
+    def place_particles(self):
+        """Move each boundary particle rigidly with its metaball."""
+        ps = self.ps
+        for i in range(ps.n):
+            if ps.kind[i] == BODY:
+                pid = ps.pid[i]
+                k = ps.owner[pid]
+                d = self.rot(self.phi[k], ps.offset[pid])
+                x = self.X[k] + d
+                for a in ti.static(range(self.dim)):
+                    if ti.static(self.periodic[a]):
+                        x[a] = self.lower[a] + (x[a] - self.lower[a]) % self.length[a]
+                ps.x[i] = x
+                ps.v[i] = self.V[k] + self.omega[k] * ti.Vector([-d[1], d[0]])
+
+    # ------------------------------------------------------------ kernel coupling
+    @ti.func
+    def _kernel_pair(self, i, k):
+        """Acceleration of fluid particle i due to kernel-mode metaball k.
+
+        The metaball is an SPH particle of mass rho0 pi R^2 and smoothing length
+        (R + h) / 2, whose pressure mirrors the fluid's (paper eq. 4 with P_k = P_i).
+        """
+        ps = self.ps
+        res = ti.Vector.zero(ti.f32, self.dim)
+        hk = 0.5 * (self.R[k] + self.h)
+        rij = self.min_image(ps.x[i] - self.X[k])
+        r = rij.norm()
+        if r < 2.0 * hk:
+            gw = self.W.grad_at(rij, r, hk)
+            rho_i = ps.rho[i]
+            mk = self.kmass[k]
+            res = -mk * 2.0 * ps.p[i] / (rho_i * rho_i) * gw
+            vij = ps.v[i] - self.V[k]
+            vr = vij.dot(rij)
+            r2e = r * r + self.eta2
+            if ti.static(self.alpha > 0.0):
+                if vr < 0.0:
+                    res += mk * self.alpha * self.c0 * hk * vr / (r2e * rho_i) * gw
+            if ti.static(self.nu > 0.0):
+                res += mk * 2.0 * self.nu / rho_i * rij.dot(gw) / r2e * vij
+        return res
+
+    @ti.func
+    def kernel_density(self, i) -> ti.f32:
+        """Density that kernel-mode metaballs add at fluid particle i."""
+        rho = 0.0
+        for k in range(self.n):
+            if self.kmode[k] == 1:
+                hk = 0.5 * (self.R[k] + self.h)
+                r = self.min_image(self.ps.x[i] - self.X[k]).norm()
+                rho += self.kmass[k] * self.W.w_at(r, hk)
+        return rho
+
+    @ti.func
+    def kernel_accel(self, i):
+        """Acceleration that kernel-mode metaballs exert on fluid particle i."""
+        acc = ti.Vector.zero(ti.f32, self.dim)
+        for k in range(self.n):
+            if self.kmode[k] == 1:
+                acc += self._kernel_pair(i, k)
+        return acc
+
+    @ti.kernel
+    def _kernel_reaction(self):
+        ps = self.ps
+        chunk = (ps.n + KERNEL_BLOCKS - 1) // KERNEL_BLOCKS
+        for k, blk in ti.ndrange(self.n, KERNEL_BLOCKS):
+            f = ti.Vector.zero(ti.f32, self.dim)
+            if self.kmode[k] == 1:
+                for i in range(blk * chunk, ti.min((blk + 1) * chunk, ps.n)):
+                    if ps.kind[i] == FLUID:
+                        f -= ps.mass[i] * self._kernel_pair(i, k)
+            self._part[k, blk] = f
+
+    # ------------------------------------------------------------ forces
+    @ti.func
+    def _spring(self, k, j, rest):
+        """Force on k from the spring to j."""
+        d = self.X[j] - self.X[k]
+        dist = d.norm()
+        e = d / ti.max(dist, 1e-12)
+        dv = (self.V[j] - self.V[k]).dot(e)
+        return (self.ks[k] * (dist - rest) + self.cs[k] * dv) * e
+
+    @ti.func
+    def _bend(self, j, k):
+        """Force on metaball k from the angular spring at joint j (j-1, j, j+1)."""
+        f = ti.Vector.zero(ti.f32, self.dim)
+        a, c = self.prev[j], self.next[j]
+        if a >= 0 and c >= 0 and self.kb[j] > 0.0:
+            u = self.X[j] - self.X[a]
+            w = self.X[c] - self.X[j]
+            theta = ti.atan2(u[0] * w[1] - u[1] * w[0], u.dot(w))
+            pu = ti.Vector([-u[1], u[0]]) / u.norm_sqr()
+            pw = ti.Vector([-w[1], w[0]]) / w.norm_sqr()
+            grad = ti.Vector.zero(ti.f32, self.dim)
+            if k == a:
+                grad = pu
+            elif k == j:
+                grad = -pu - pw
+            elif k == c:
+                grad = pw
+            f = -self.kb[j] * theta * grad
+        return f
+
+    @ti.func
+    def _normal(self, k):
+        n = self.nfix[k]
+        if self.follow[k] == 1:
+            a = self.prev[k] if self.prev[k] >= 0 else k
+            c = self.next[k] if self.next[k] >= 0 else k
+            t = self.X[a] - self.X[c]
+            t /= ti.max(t.norm(), 1e-12)
+            n = ti.Vector([-t[1], t[0]])
+        return n
+
+    @ti.func
+    def _gait(self, k, t: ti.f32):
+        """The paper's harmonic force on metaball k at time t (with the optional ramp)."""
+        s = ti.sin(self.w[k] * t + self.phase[k])
+        ramp = 1.0
+        if self.ramp[k] > 0.0 and t < self.ramp[k]:
+            ramp = 0.5 * (1.0 - ti.cos(math.pi * t / self.ramp[k]))
+        return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * ramp * self._normal(k)
+
+    @ti.kernel
+    def _forces(self, t: ti.f32):
+        ps = self.ps
+        for k in range(self.n):
+            f = ti.Vector.zero(ti.f32, self.dim)
+            tau = 0.0
+            if self.kmode[k] == 1:
+                for blk in range(KERNEL_BLOCKS):
+                    f += self._part[k, blk]
+            else:
+                for pid in range(self.bp_lo[k], self.bp_hi[k]):
+                    s = ps.where[pid]
+                    fb = ps.fb[s]
+                    d = self.rot(self.phi[k], ps.offset[pid])
+                    f += fb
+                    tau += d[0] * fb[1] - d[1] * fb[0]
+            self.Ff[k] = f
+            self.tau[k] = tau
+        for k in range(self.n):
+            fa = self._gait(k, t)
+            if self.internal[k] == 1:
+                mean, msum = ti.Vector.zero(ti.f32, self.dim), 0.0
+                for j in range(self.first[k], self.last[k] + 1):
+                    mean += self._gait(j, t)
+                    msum += self.M[j]
+                fa -= self.M[k] * mean / msum
+            self.Fa[k] = fa
+        for k in range(self.n):
+            f = self.Ff[k] + self.Fa[k] + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)
+            if self.prev[k] >= 0:
+                f += self._spring(k, self.prev[k], self.rest[self.prev[k]])
+            if self.next[k] >= 0:
+                f += self._spring(k, self.next[k], self.rest[k])
+            for j in range(ti.max(self.first[k], k - 1), ti.min(self.last[k], k + 1) + 1):
+                f += self._bend(j, k)
+            for j in range(self.n):
+                if j != k:
+                    d = self.X[k] - self.X[j]
+                    dist = d.norm()
+                    gap = self.R[k] + self.R[j] - dist
+                    if gap > 0.0:
+                        f += CONTACT_FACTOR * self.ks[k] * gap * d / ti.max(dist, 1e-12)
+            for a in ti.static(range(self.dim)):
+                r = self.R[k]
+                if ti.static(self.modes[2 * a] == "particles"):
+                    gap = self.lower[a] + r - self.X[k][a]
+                    if gap > 0.0:
+                        f[a] += CONTACT_FACTOR * self.ks[k] * gap
+                if ti.static(self.modes[2 * a + 1] == "particles"):
+                    gap = self.X[k][a] - (self.upper[a] - r)
+                    if gap > 0.0:
+                        f[a] -= CONTACT_FACTOR * self.ks[k] * gap
+            self.F[k] = f
+        p = 0.0
+        ti.loop_config(serialize=True)
+        for k in range(self.n):
+            p += self.Fa[k].dot(self.V[k])
+        self.power[None] = p
+
+    def update_forces(self, t: float) -> None:
+        """All forces and torques on the metaballs at time t (fluid forces already known)."""
+        if self.has_kernel:
+            self._kernel_reaction()
+        self._forces(t)
+
+    @ti.kernel
+    def max_stretch_ratio(self) -> ti.f32:
+        """Largest |d - L0| / L0 over the chain links."""
+        m = 0.0
+        for k in range(self.n):
+            if self.next[k] >= 0:
+                d = (self.X[self.next[k]] - self.X[k]).norm()
+                ti.atomic_max(m, ti.abs(d - self.rest[k]) / self.rest[k])
+        return m

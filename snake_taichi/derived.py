@@ -1,0 +1,76 @@
+"""Quantities derived once from a scene: h, particle mass, c0, P0, viscosities, dt."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .kernels import SUPPORT
+from .schema import Scene
+
+SOUND_SPEED_FACTOR = 10.0  # c0 = 10 U_ref keeps |rho/rho0 - 1| ~ (U/c0)^2 ~ 1% (Monaghan 1994)
+ART_VISC_FACTOR = 2.0  # nu_art = alpha h c0 / (2 (d + 2)) (Monaghan 2005, sec. 4.5)
+VISCOUS_DT = 0.125  # dt <= 0.125 h^2 / nu (Morris et al. 1997, eq. 36)
+FORCE_DT = 0.25  # dt <= 0.25 sqrt(h / |a|max) (Monaghan 1992)
+SPRING_DT = 0.2  # dt <= 0.2 / omega_spring for the metaball springs (explicit stability)
+
+
+@dataclass(frozen=True)
+class Derived:
+    """Numbers every part of the solver shares (SI units)."""
+
+    dim: int
+    dx: float  # particle spacing, m
+    h: float  # smoothing length, m
+    support: float  # kernel support radius 2h, m
+    mass: float  # fluid particle mass rho0 dx^d, kg (per unit depth in 2D)
+    rho0: float  # rest density, kg/m^d
+    c0: float  # speed of sound, m/s
+    gamma: float  # Tait exponent
+    p0: float  # Tait stiffness rho0 c0^2 / gamma, Pa
+    nu: float  # physical kinematic viscosity, m^2/s
+    nu_art: float  # effective viscosity of the artificial viscosity, m^2/s
+    dt_acoustic: float  # CFL * h / c0 at rest, s
+
+    @property
+    def nu_eff(self) -> float:
+        """Viscosity used for the Reynolds number: physical plus artificial."""
+        return self.nu + self.nu_art
+
+
+def derive(scene: Scene) -> Derived:
+    """Compute :class:`Derived` for a validated scene."""
+    dim = scene.dim
+    sph = scene.sph
+    dx = scene.fluid.spacing
+    h = sph.h_factor * dx
+    rho0 = scene.fluid.rest_density
+    c0 = sph.sound_speed if sph.sound_speed > 0 else SOUND_SPEED_FACTOR * sph.reference_speed
+    nu_art = sph.alpha * h * c0 / (ART_VISC_FACTOR * (dim + 2))
+    return Derived(
+        dim=dim,
+        dx=dx,
+        h=h,
+        support=SUPPORT * h,
+        mass=rho0 * dx**dim,
+        rho0=rho0,
+        c0=c0,
+        gamma=sph.gamma,
+        p0=rho0 * c0 * c0 / sph.gamma,
+        nu=sph.viscosity,
+        nu_art=nu_art,
+        dt_acoustic=scene.time.cfl * h / c0,
+    )
+
+
+def spring_constants(mass: float, frequency: float, dt: float) -> tuple[float, float]:
+    """Default spring stiffness and damping for metaballs of ``mass``.
+
+    The stiffness puts the spring's natural frequency at 20 gait frequencies (or,
+    for a still body, at 1/20 of the acoustic step's rate), so the chain is nearly
+    inextensible on the gait's time scale; the damping is 10% of critical.
+    """
+    omega = 2 * math.pi * 20 * frequency if frequency > 0 else 0.05 / dt
+    k = mass * omega * omega
+    c = 0.2 * math.sqrt(k * mass / 2)
+    return k, c

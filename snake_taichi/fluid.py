@@ -1,0 +1,189 @@
+"""Fluid forces: density, equation of state, wall extrapolation and pair accelerations.
+
+Sources (see docs/physics.md for the full list and the deviations from the paper):
+- density by summation rho_i = sum_j m_j W_ij (paper, eq. 2);
+- continuity d rho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij (Monaghan 1992, eq. 4.3)
+  with delta-SPH diffusion (Molteni & Colagrossi 2009, eq. 8);
+- Tait equation P = P0 [(rho/rho0)^gamma - 1], P0 = rho0 c0^2 / gamma (paper; Monaghan 1994);
+- symmetric pressure force -m_j (P_i/rho_i^2 + P_j/rho_j^2) grad_i W_ij (paper, eq. 4);
+- artificial viscosity Pi_ij (Monaghan 1992, eq. 4.2);
+- laminar viscosity (Morris, Fox & Zhu 1997, eq. 8);
+- wall particles: pressure, density and no-slip velocity extrapolated from the fluid
+  (Adami, Hu & Adams 2012, eqs. 22-27);
+- metaball boundary particles: volume-weighted density and pressure force
+  (Akinci et al. 2012, eqs. 5 and 10).
+"""
+
+import taichi as ti
+
+from .derived import Derived
+from .grid import Grid
+from .kernels import Kernel
+from .particles import BODY, FLUID, WALL, Particles
+from .schema import Scene
+
+ETA2 = 0.01  # eta^2 / h^2 regularising 1/r^2 (Monaghan 1992; Morris 1997)
+
+
+@ti.data_oriented
+class FluidModel:
+    """Weakly compressible SPH on the shared particle set."""
+
+    def __init__(
+        self, scene: Scene, der: Derived, ps: Particles, grid: Grid, kernel: Kernel
+    ) -> None:
+        self.ps, self.grid, self.W = ps, grid, kernel
+        self.dim = der.dim
+        self.h, self.c0, self.rho0, self.p0 = der.h, der.c0, der.rho0, der.p0
+        self.gamma, self.inv_gamma = der.gamma, 1.0 / der.gamma
+        self.alpha, self.nu = scene.sph.alpha, der.nu
+        self.eta2 = ETA2 * der.h * der.h
+        self.continuity = scene.sph.density == "continuity"
+        self.delta = scene.sph.delta
+        self.clamp = scene.sph.clamp_negative_pressure
+        self.no_slip = scene.domain.walls.slip == "no_slip"
+        self.gravity = tuple(float(g) for g in scene.sph.gravity)
+        self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
+        self.has_kernel_bodies = False
+
+    # ------------------------------------------------------------ equation of state
+    @ti.func
+    def pressure(self, rho: ti.f32) -> ti.f32:
+        """Tait equation of state."""
+        p = self.p0 * ((rho / self.rho0) ** self.gamma - 1.0)
+        if ti.static(self.clamp):
+            p = ti.max(p, 0.0)
+        return p
+
+    @ti.func
+    def density_of(self, p: ti.f32) -> ti.f32:
+        """Inverse Tait equation (wall particles, Adami 2012 eq. 28)."""
+        return self.rho0 * ti.max(p / self.p0 + 1.0, 1e-3) ** self.inv_gamma
+
+    # ------------------------------------------------------------ density
+    @ti.func
+    def _sum_task(self, i, j, rij, r, acc: ti.template()):
+        acc += self.ps.mass[j] * self.W.w(r)
+
+    @ti.func
+    def _wall_task(self, i, j, rij, r, acc: ti.template()):
+        ps = self.ps
+        if ps.kind[j] == FLUID:
+            w = self.W.w(r)
+            g_dot_r = 0.0
+            for a in ti.static(range(self.dim)):
+                g_dot_r += self.gravity[a] * rij[a]
+            acc[0] += ps.p[j] * w + ps.rho[j] * g_dot_r * w
+            acc[1] += w
+            for a in ti.static(range(self.dim)):
+                acc[2 + a] += ps.v[j][a] * w
+
+    @ti.kernel
+    def update_density(self):
+        """Density (summation) and pressure of fluid; extrapolated wall state."""
+        ps = self.ps
+        for i in range(ps.n):
+            if ps.kind[i] == FLUID:
+                if ti.static(not self.continuity):
+                    rho = 0.0
+                    self.grid.for_each_neighbour(i, self._sum_task, rho)
+                    if ti.static(self.has_kernel_bodies):
+                        rho += self.bodies.kernel_density(i)
+                    ps.rho[i] = rho
+                ps.p[i] = self.pressure(ps.rho[i])
+        for i in range(ps.n):
+            if ps.kind[i] == WALL:
+                acc = ti.Vector.zero(ti.f32, 2 + self.dim)
+                self.grid.for_each_neighbour(i, self._wall_task, acc)
+                p, vw = 0.0, ti.Vector.zero(ti.f32, self.dim)
+                if acc[1] > 0.0:
+                    p = acc[0] / acc[1]
+                    for a in ti.static(range(self.dim)):
+                        vw[a] = -acc[2 + a] / acc[1]  # 2 v_wall - v_fluid, v_wall = 0
+                if ti.static(self.clamp):
+                    p = ti.max(p, 0.0)
+                ps.p[i] = p
+                ps.rho[i] = self.density_of(p)
+                ps.vw[i] = vw
+
+    # ------------------------------------------------------------ forces
+    @ti.func
+    def pair_accel(self, i, j, rij, r):
+        """Acceleration of fluid particle i due to particle j (any kind), m/s^2."""
+        ps = self.ps
+        res = ti.Vector.zero(ti.f32, self.dim)
+        if j != i:
+            gw = self.W.grad(rij, r)
+            rho_i, p_i = ps.rho[i], ps.p[i]
+            kj = ps.kind[j]
+            rho_j, vj = ps.rho[j], ps.v[j]
+            pterm = p_i / (rho_i * rho_i)
+            viscous = True
+            if kj == FLUID:
+                pterm += ps.p[j] / (rho_j * rho_j)
+            elif kj == WALL:
+                pterm += ps.p[j] / (rho_j * rho_j)
+                vj = ps.vw[j]
+                viscous = ti.static(self.no_slip)
+            else:  # BODY: pressure mirrored on the boundary (Akinci 2012, eq. 10)
+                rho_j = rho_i
+            mj = ps.mass[j]
+            res = -mj * pterm * gw
+            if viscous:
+                vij = ps.v[i] - vj
+                vr = vij.dot(rij)
+                r2e = r * r + self.eta2
+                if ti.static(self.alpha > 0.0):
+                    if vr < 0.0:
+                        mu = self.h * vr / r2e
+                        pi_ij = -self.alpha * self.c0 * mu / (0.5 * (rho_i + rho_j))
+                        res += -mj * pi_ij * gw
+                if ti.static(self.nu > 0.0):
+                    coef = self.nu * (rho_i + rho_j) / (rho_i * rho_j)
+                    res += mj * coef * rij.dot(gw) / r2e * vij
+        return res
+
+    @ti.func
+    def _force_task(self, i, j, rij, r, acc: ti.template()):
+        acc += self.pair_accel(i, j, rij, r)
+
+    @ti.func
+    def _continuity_task(self, i, j, rij, r, acc: ti.template()):
+        ps = self.ps
+        if j != i:
+            gw = self.W.grad(rij, r)
+            vj = ps.v[j]
+            if ps.kind[j] == WALL:
+                vj = ti.Vector.zero(ti.f32, self.dim)
+            acc += ps.mass[j] * (ps.v[i] - vj).dot(gw)
+            if ti.static(self.delta > 0.0):
+                if ps.kind[j] == FLUID:
+                    psi = 2.0 * (ps.rho[i] - ps.rho[j]) * rij.dot(gw) / (r * r + self.eta2)
+                    acc += self.delta * self.h * self.c0 * psi * ps.mass[j] / ps.rho[j]
+
+    @ti.func
+    def _reaction_task(self, b, i, rbi, r, acc: ti.template()):
+        ps = self.ps
+        if ps.kind[i] == FLUID:
+            acc -= ps.mass[i] * self.pair_accel(i, b, -rbi, r)
+
+    @ti.kernel
+    def update_forces(self):
+        """Fluid accelerations (and density rates); fluid forces on body particles."""
+        ps = self.ps
+        for i in range(ps.n):
+            if ps.kind[i] == FLUID:
+                acc = ti.Vector(self.gravity, dt=ti.f32)
+                self.grid.for_each_neighbour(i, self._force_task, acc)
+                if ti.static(self.has_kernel_bodies):
+                    acc += self.bodies.kernel_accel(i)
+                ps.a[i] = acc
+                if ti.static(self.continuity):
+                    d = 0.0
+                    self.grid.for_each_neighbour(i, self._continuity_task, d)
+                    ps.drho[i] = d
+        for b in range(ps.n):
+            if ps.kind[b] == BODY:
+                f = ti.Vector.zero(ti.f32, self.dim)
+                self.grid.for_each_neighbour(b, self._reaction_task, f)
+                ps.fb[b] = f

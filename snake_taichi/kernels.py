@@ -1,0 +1,138 @@
+"""SPH smoothing kernels W(r, h) and their gradients, normalised for 1D, 2D and 3D.
+
+Both kernels have compact support 2h.
+- Cubic spline M4 (Monaghan & Lattanzio 1985; the paper's section 2.2, with its
+  (2 - v)^2 typo corrected to (2 - v)^3). sigma_d = 2/3, 10/(7 pi), 1/pi over h^d.
+- Wendland C2 (Wendland 1995; Dehnen & Aly 2012, table 1, rescaled to support 2h):
+  1D  W = 5/(8h)        (1 - q/2)^3 (1 + 3q/2)
+  2D+ W = sigma_d/h^d   (1 - q/2)^4 (1 + 2q),  sigma_2 = 7/(4 pi), sigma_3 = 21/(16 pi).
+"""
+
+import math
+
+import taichi as ti
+
+SUPPORT = 2.0  # support radius in units of h, for both kernels
+
+_CUBIC_SIGMA = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}
+_WENDLAND_SIGMA = {1: 5.0 / 8.0, 2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}
+
+
+def sigma(kind: str, dim: int) -> float:
+    """Normalisation constant sigma_d, so that W = sigma_d / h^d * f(r / h)."""
+    table = _CUBIC_SIGMA if kind == "cubic" else _WENDLAND_SIGMA
+    return table[dim]
+
+
+@ti.func
+def cubic_f(q: ti.f32) -> ti.f32:
+    """M4 shape f(q), q = r / h."""
+    res = 0.0
+    if q < 1.0:
+        res = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+    elif q < 2.0:
+        t = 2.0 - q
+        res = 0.25 * t * t * t
+    return res
+
+
+@ti.func
+def cubic_df(q: ti.f32) -> ti.f32:
+    """df/dq of the M4 shape."""
+    res = 0.0
+    if q < 1.0:
+        res = -3.0 * q + 2.25 * q * q
+    elif q < 2.0:
+        t = 2.0 - q
+        res = -0.75 * t * t
+    return res
+
+
+@ti.func
+def wendland_f(q: ti.f32, dim: ti.template()) -> ti.f32:
+    """Wendland C2 shape on support 2h (C2 in 2D/3D, its 1D analogue in 1D)."""
+    res = 0.0
+    if q < 2.0:
+        t = 1.0 - 0.5 * q
+        if ti.static(dim == 1):
+            res = t * t * t * (1.0 + 1.5 * q)
+        else:
+            res = t * t * t * t * (1.0 + 2.0 * q)
+    return res
+
+
+@ti.func
+def wendland_df(q: ti.f32, dim: ti.template()) -> ti.f32:
+    """df/dq of the Wendland C2 shape."""
+    res = 0.0
+    if q < 2.0:
+        t = 1.0 - 0.5 * q
+        if ti.static(dim == 1):
+            res = -3.0 * q * t * t
+        else:
+            res = -5.0 * q * t * t * t
+    return res
+
+
+@ti.data_oriented
+class Kernel:
+    """W(r) and grad W for one kernel kind, dimension and smoothing length."""
+
+    def __init__(self, kind: str, dim: int, h: float) -> None:
+        if kind not in ("cubic", "wendland"):
+            raise ValueError(f"unknown kernel {kind!r}")
+        self.kind, self.dim, self.h = kind, dim, h
+        self.sigma = sigma(kind, dim)
+        self.norm = self.sigma / h**dim
+        self.grad_norm = self.norm / h
+        self.support = SUPPORT * h
+
+    @ti.func
+    def w_at(self, r: ti.f32, h: ti.f32) -> ti.f32:
+        """W(r, h) for distance r and smoothing length h."""
+        q = r / h
+        res = 0.0
+        if ti.static(self.kind == "cubic"):
+            res = cubic_f(q)
+        else:
+            res = wendland_f(q, self.dim)
+        return self.sigma * res / h**self.dim
+
+    @ti.func
+    def grad_at(self, rij, r: ti.f32, h: ti.f32):
+        """grad_i W(|x_i - x_j|, h) for rij = x_i - x_j of length r."""
+        q = r / h
+        df = 0.0
+        if ti.static(self.kind == "cubic"):
+            df = cubic_df(q)
+        else:
+            df = wendland_df(q, self.dim)
+        res = ti.Vector.zero(ti.f32, self.dim)
+        if r > 1e-12 * h:
+            res = (self.sigma * df / (h ** (self.dim + 1) * r)) * rij
+        return res
+
+    @ti.func
+    def w(self, r: ti.f32) -> ti.f32:
+        """W(r, h) at the fluid's smoothing length."""
+        q = r / self.h
+        res = 0.0
+        if ti.static(self.kind == "cubic"):
+            res = self.norm * cubic_f(q)
+        else:
+            res = self.norm * wendland_f(q, self.dim)
+        return res
+
+    @ti.func
+    def grad(self, rij, r: ti.f32):
+        """grad_i W at the fluid's smoothing length, for rij = x_i - x_j of length r."""
+        q = r / self.h
+        df = 0.0
+        if ti.static(self.kind == "cubic"):
+            df = cubic_df(q)
+        else:
+            df = wendland_df(q, self.dim)
+        res = ti.Vector.zero(ti.f32, self.dim)
+        if r > 1e-12 * self.h:
+            res = (self.grad_norm * df / r) * rij
+        return res

@@ -1,0 +1,212 @@
+"""The initial particle layout, built with numpy before any Taichi field exists.
+
+Fluid on a square lattice (cell-centred, spacing dx), wall particles in layers outside
+each ``particles`` face, and metaball boundary particles in rings inside each disc.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import body_radii
+from .derived import Derived
+from .kernels import sigma
+from .particles import BODY, FLUID, WALL
+from .schema import WALL_NAMES, Body, Scene
+
+BYTES_PER_PARTICLE = 160  # Taichi fields per particle (see particles.py), with scratch
+
+
+@dataclass
+class Chain:
+    """Rest geometry of one metaball chain."""
+
+    centres: np.ndarray  # (K, dim) metaball centres, m
+    radii: np.ndarray  # (K,) radii, m
+    mass: float  # mass of each metaball, kg
+    tangent: np.ndarray  # (dim,) unit head direction
+    body: Body
+
+
+@dataclass
+class Layout:
+    """Initial particle arrays, in pid order."""
+
+    x: np.ndarray  # (N, dim) positions, m
+    v: np.ndarray  # (N, dim) velocities, m/s
+    rho: np.ndarray  # (N,) densities, kg/m^dim
+    kind: np.ndarray  # (N,) FLUID, WALL or BODY
+    mass: np.ndarray  # (N,) masses, kg
+    owner: np.ndarray  # (N,) metaball index of BODY particles, else -1
+    offset: np.ndarray  # (N, dim) body-frame offsets of BODY particles, m
+    chains: list[Chain]
+    grid_lower: tuple[float, ...]  # region the neighbour grid covers, m
+    grid_upper: tuple[float, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.kind)
+
+    def count(self, kind: int) -> int:
+        """Number of particles of ``kind``."""
+        return int(np.count_nonzero(self.kind == kind))
+
+
+def lattice(lower, upper, dx: float) -> np.ndarray:
+    """Cell-centred square lattice filling the box [lower, upper]."""
+    axes = []
+    for lo, hi in zip(lower, upper, strict=True):
+        n = max(int(round((hi - lo) / dx)), 0)
+        axes.append(lo + (np.arange(n) + 0.5) * dx)
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+def wall_extent(scene: Scene) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Domain bounds extended by the wall layers of every ``particles`` face."""
+    depth = scene.domain.walls.layers * scene.fluid.spacing
+    lo, hi = list(scene.domain.lower), list(scene.domain.upper)
+    for ax in range(scene.dim):
+        if getattr(scene.domain.walls, WALL_NAMES[2 * ax]) == "particles":
+            lo[ax] -= depth
+        if getattr(scene.domain.walls, WALL_NAMES[2 * ax + 1]) == "particles":
+            hi[ax] += depth
+    return tuple(lo), tuple(hi)
+
+
+def estimate_counts(scene: Scene) -> dict[str, int]:
+    """Particle counts from the geometry alone, without building arrays."""
+    dx, dim = scene.fluid.spacing, scene.dim
+    dom = scene.domain
+    if not scene.fluid.enabled:
+        n_fluid = 0.0
+    elif scene.fluid.fill_domain:
+        n_fluid = math.prod((dom.upper[a] - dom.lower[a]) / dx for a in range(dim))
+    else:
+        n_fluid = sum(
+            math.prod((b.upper[a] - b.lower[a]) / dx for a in range(dim))
+            for b in scene.fluid.blocks
+        )
+    lo, hi = wall_extent(scene)
+    total = math.prod((hi[a] - lo[a]) / dx for a in range(dim))
+    inner = math.prod((dom.upper[a] - dom.lower[a]) / dx for a in range(dim))
+    n_wall = total - inner
+    n_body = 0.0
+    for body in scene.bodies:
+        n_body += sum(math.pi * (r / dx) ** 2 for r in body_radii(body))
+    return {"fluid": int(n_fluid), "wall": int(n_wall), "body": int(n_body)}
+
+
+def _chain(scene: Scene, body: Body, particle_mass: float) -> Chain:
+    t = np.asarray(body.direction, dtype=np.float64)
+    t = t / np.linalg.norm(t)
+    k = np.arange(body.count)[:, None]
+    centres = np.asarray(body.head)[None, :] - k * body.spacing * t[None, :]
+    mass = body.mass if body.mass > 0 else body.mass_ratio * particle_mass
+    return Chain(centres, np.asarray(body_radii(body)), mass, t, body)
+
+
+def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
+    """Boundary-particle offsets filling a disc of ``radius`` to ``depth`` below its surface.
+
+    Rings at radius - (k + 1/2) dx with about 2 pi r / dx particles each; a disc too
+    small for a ring gets one particle at its centre.
+    """
+    pts = [np.zeros((0, 2))]
+    k = 0
+    while k * dx < depth:
+        r = radius - (k + 0.5) * dx
+        if r < 0.25 * dx:
+            pts.append(np.zeros((1, 2)))
+            break
+        n = max(3, int(round(2 * math.pi * r / dx)))
+        ang = (np.arange(n) + 0.5 * (k % 2)) * 2 * math.pi / n
+        pts.append(np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1))
+        k += 1
+    return np.concatenate(pts)
+
+
+def akinci_volumes(offsets: np.ndarray, kernel: str, h: float) -> np.ndarray:
+    """Boundary-particle volumes V_b = 1 / sum_b' W(x_b - x_b') (Akinci et al. 2012, eq. 4)."""
+    d = np.linalg.norm(offsets[:, None, :] - offsets[None, :, :], axis=2) / h
+    if kernel == "cubic":
+        f = np.where(d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0))
+    else:
+        t = np.clip(1 - 0.5 * d, 0, None)
+        f = t**4 * (1 + 2 * d)
+    w = sigma(kernel, 2) / h**2 * f
+    return 1.0 / w.sum(axis=1)
+
+
+def build_layout(scene: Scene, der: Derived) -> Layout:
+    """All particles of the scene's initial state."""
+    dim, dx = scene.dim, der.dx
+    chains = [_chain(scene, b, der.mass) for b in scene.bodies]
+    blocks: list[np.ndarray] = []
+    kinds: list[int] = []
+    if scene.fluid.enabled:
+        if scene.fluid.fill_domain:
+            fluid = lattice(scene.domain.lower, scene.domain.upper, dx)
+        else:
+            fluid = np.concatenate([lattice(b.lower, b.upper, dx) for b in scene.fluid.blocks])
+        keep = np.ones(len(fluid), dtype=bool)
+        for ch in chains:
+            for c, r in zip(ch.centres, ch.radii, strict=True):
+                keep &= np.linalg.norm(fluid - c, axis=1) >= r + 0.25 * dx
+        blocks.append(fluid[keep])
+        kinds.append(FLUID)
+    glo, ghi = wall_extent(scene)
+    outer = lattice(glo, ghi, dx)
+    inside = np.all((outer > scene.domain.lower) & (outer < scene.domain.upper), axis=1)
+    blocks.append(outer[~inside])
+    kinds.append(WALL)
+    n_fw = sum(len(b) for b in blocks)
+    kind = np.concatenate(
+        [np.full(len(b), k, dtype=np.int32) for b, k in zip(blocks, kinds, strict=True)]
+    )
+    x = np.concatenate(blocks) if blocks else np.zeros((0, dim))
+    mass = np.full(n_fw, der.mass)
+    owner = np.full(n_fw, -1, dtype=np.int32)
+    offset = np.zeros((n_fw, dim))
+    ball = 0
+    body_x, body_kind, body_mass, body_owner, body_off = [], [], [], [], []
+    for ch in chains:
+        for c, r in zip(ch.centres, ch.radii, strict=True):
+            if ch.body.coupling == "boundary" and scene.fluid.enabled:
+                off = ring_offsets(float(r), dx, der.support)
+                vol = akinci_volumes(off, scene.sph.kernel, der.h)
+                body_x.append(c[None, :] + off)
+                body_off.append(off)
+                body_mass.append(der.rho0 * vol)
+                body_owner.append(np.full(len(off), ball, dtype=np.int32))
+                body_kind.append(np.full(len(off), BODY, dtype=np.int32))
+            ball += 1
+    if body_x:
+        x = np.concatenate([x, *body_x])
+        kind = np.concatenate([kind, *body_kind])
+        mass = np.concatenate([mass, *body_mass])
+        owner = np.concatenate([owner, *body_owner])
+        offset = np.concatenate([offset, *body_off])
+    n = len(kind)
+    rho = np.full(n, der.rho0)
+    return Layout(
+        x=x.astype(np.float64),
+        v=np.zeros((n, dim)),
+        rho=rho,
+        kind=kind,
+        mass=mass,
+        owner=owner,
+        offset=offset,
+        chains=chains,
+        grid_lower=glo,
+        grid_upper=ghi,
+    )
+
+
+def memory_estimate(scene: Scene) -> int:
+    """Bytes the particle fields will take, from :func:`estimate_counts`."""
+    n = sum(estimate_counts(scene).values())
+    return int(n * BYTES_PER_PARTICLE)

@@ -1,0 +1,90 @@
+"""Particle state as struct-of-arrays Taichi fields, sized once.
+
+All particles (fluid, wall, metaball boundary) share one set of fields so that one
+neighbour grid and one neighbour loop serve every interaction. The grid reorders the
+*sorted* fields by cell every step; per-particle constants that are never read in the
+inner loops (owner metaball, body-frame offset) are indexed by the original id ``pid``.
+"""
+
+import numpy as np
+import taichi as ti
+
+FLUID = 0  # a fluid particle
+WALL = 1  # a fixed wall particle (Adami et al. 2012)
+BODY = 2  # a boundary particle riding on a metaball (Akinci et al. 2012)
+
+
+@ti.data_oriented
+class Particles:
+    """Fields for ``n`` particles in ``dim`` dimensions (SI units)."""
+
+    def __init__(self, n: int, dim: int) -> None:
+        self.n, self.dim = n, dim
+        # --- dynamic state, reordered by cell every step
+        self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
+        self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s
+        self.rho = ti.field(ti.f32, n)  # density, kg/m^dim
+        self.pid = ti.field(ti.i32, n)  # original index (stable identity)
+        self.kind = ti.field(ti.i32, n)  # FLUID, WALL or BODY
+        self.mass = ti.field(ti.f32, n)  # mass, kg (rho0 * Akinci volume for BODY)
+        # --- derived each step, valid in the current order
+        self.a = ti.Vector.field(dim, ti.f32, n)  # acceleration, m/s^2
+        self.drho = ti.field(ti.f32, n)  # density rate (continuity), kg/m^dim/s
+        self.p = ti.field(ti.f32, n)  # pressure, Pa
+        self.vw = ti.Vector.field(dim, ti.f32, n)  # wall velocity seen by viscosity, m/s
+        self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
+        # --- constants indexed by pid
+        self.owner = ti.field(ti.i32, n)  # metaball of a BODY particle, else -1
+        self.offset = ti.Vector.field(dim, ti.f32, n)  # body-frame offset from its centre, m
+        self.where = ti.field(ti.i32, n)  # current sorted index of each pid
+        # --- scratch for the reorder
+        self._x = ti.Vector.field(dim, ti.f32, n)
+        self._v = ti.Vector.field(dim, ti.f32, n)
+        self._rho = ti.field(ti.f32, n)
+        self._pid = ti.field(ti.i32, n)
+        self._kind = ti.field(ti.i32, n)
+        self._mass = ti.field(ti.f32, n)
+
+    def load(self, layout) -> None:
+        """Copy an initial :class:`~snake_taichi.layout.Layout` into the fields."""
+        self.x.from_numpy(layout.x.astype(np.float32))
+        self.v.from_numpy(layout.v.astype(np.float32))
+        self.rho.from_numpy(layout.rho.astype(np.float32))
+        self.pid.from_numpy(np.arange(self.n, dtype=np.int32))
+        self.kind.from_numpy(layout.kind.astype(np.int32))
+        self.mass.from_numpy(layout.mass.astype(np.float32))
+        self.owner.from_numpy(layout.owner.astype(np.int32))
+        self.offset.from_numpy(layout.offset.astype(np.float32))
+        self.where.from_numpy(np.arange(self.n, dtype=np.int32))
+        self.a.fill(0.0)
+        self.drho.fill(0.0)
+        self.p.fill(0.0)
+        self.vw.fill(0.0)
+        self.fb.fill(0.0)
+
+    @ti.kernel
+    def permute(self, order: ti.template()):
+        """Reorder the sorted fields so that new index k holds old index order[k]."""
+        for k in range(self.n):
+            s = order[k]
+            self._x[k] = self.x[s]
+            self._v[k] = self.v[s]
+            self._rho[k] = self.rho[s]
+            self._pid[k] = self.pid[s]
+            self._kind[k] = self.kind[s]
+            self._mass[k] = self.mass[s]
+        for k in range(self.n):
+            self.x[k] = self._x[k]
+            self.v[k] = self._v[k]
+            self.rho[k] = self._rho[k]
+            self.pid[k] = self._pid[k]
+            self.kind[k] = self._kind[k]
+            self.mass[k] = self._mass[k]
+            self.where[self._pid[k]] = k
+
+    def numpy_by_pid(self, name: str) -> np.ndarray:
+        """Field ``name`` as numpy, in original-id order (stable across reorders)."""
+        arr = getattr(self, name).to_numpy()
+        out = np.empty_like(arr)
+        out[self.pid.to_numpy()] = arr
+        return out

@@ -1,0 +1,328 @@
+"""The run loop: a :class:`Simulation` plus writers on schedules, checks and signals.
+
+A run owns one folder. It writes ``config.toml`` first, then ``diagnostics.csv``
+(and ``thrust.csv``/``metaballs.csv`` with bodies) row by row, snapshots, frames
+and video, and finally ``run.json`` with the status and summary. A numerical failure
+stops with status ``failed`` (exit 3); SIGINT/SIGTERM finish the current step, close
+every file, write a checkpoint and stop with status ``interrupted`` (exit 130/143).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import checkpoint
+from .config import dump_scene
+from .outputs import CsvLog, read_csv, write_json
+from .schema import Scene
+from .swim import BALL_COLUMNS, THRUST_COLUMNS, chain_slices, summary, thrust_row
+
+EXIT_OK, EXIT_FAILED = 0, 3
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+@dataclass
+class RunOptions:
+    """How to run a scene (what the CLI flags set)."""
+
+    arch: str = "cpu"
+    threads: int = 0
+    render: bool = True
+    snapshots: int = 0  # write particle state every K steps (0: only at the end)
+    export_ply: int = 0  # write PLY every K steps (0: off)
+    progress: bool | None = None  # None: only on a TTY
+    source: str = ""  # the scene file, for run.json
+    stop_after_steps: int = 0  # testing aid: stop (as interrupted) after this many steps
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class _Signals:
+    """Turns SIGINT/SIGTERM into a flag checked between steps."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Signals:
+        for sig in EXIT_SIGNAL:
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.received = signum
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+class Runner:
+    """Runs a scene into ``run_dir``; :meth:`run` returns the exit status."""
+
+    def __init__(self, scene: Scene, run_dir: Path, opts: RunOptions, resume: bool = False):
+        from .simulation import Simulation
+
+        self.scene, self.dir, self.opts = scene, run_dir, opts
+        t0 = time.perf_counter()
+        self.sim = Simulation(scene, arch=opts.arch, threads=opts.threads)
+        self.resumed = resume
+        self.next_out = 0.0
+        self.n_out = 0
+        if resume:
+            state = checkpoint.load(self.sim, run_dir / checkpoint.FILENAME)
+            self.n_out = state["n_out"]
+            self.next_out = self.n_out * scene.run.output_interval
+        self.setup_s = time.perf_counter() - t0
+        if not resume:
+            (run_dir / "config.toml").write_text(dump_scene(scene))
+        dim = scene.dim
+        cols = ["t", "dt", "kinetic_energy"] + [f"momentum_{a}" for a in "xyz"[:dim]]
+        self.diag = CsvLog(
+            run_dir / "diagnostics.csv", cols + ["max_speed", "max_density_error"], append=resume
+        )
+        self.chains = chain_slices(self.sim.layout.chains)
+        self.thrust = [
+            CsvLog(
+                run_dir / ("thrust.csv" if c == 0 else f"thrust_{c}.csv"),
+                THRUST_COLUMNS,
+                append=resume,
+            )
+            for c in range(len(self.chains))
+        ]
+        self.balls = (
+            CsvLog(run_dir / "metaballs.csv", BALL_COLUMNS, append=resume) if self.chains else None
+        )
+        self.frames = None
+        if opts.render and scene.render.enabled:
+            from .render import FrameWriter
+
+            self.frames = FrameWriter(self.sim, run_dir, resume=resume)
+        self.probe = None
+        if scene.run.analysis == "dam_break":
+            from .validation import DamBreakProbe
+
+            self.probe = DamBreakProbe(scene, run_dir, append=resume)
+        self.last_good: dict[str, np.ndarray] | None = None
+        self.step_wall = 0.0
+        self.timed_steps = 0
+        self.compile_s = 0.0
+        self.checkpoint_at = time.monotonic()
+        self.steps_at_start = self.sim.steps
+
+    # ------------------------------------------------------------ outputs
+    def _output(self) -> None:
+        sim = self.sim
+        tot = sim.totals()
+        moms = [tot[f"momentum_{a}"] for a in "xyz"[: sim.dim]]
+        self.diag.write(
+            [
+                sim.t,
+                sim.dt,
+                tot["kinetic_energy"],
+                *moms,
+                sim.stats.max_speed,
+                sim.stats.max_density_error,
+            ]
+        )
+        if self.chains:
+            mb = sim.metaballs()
+            for log, sl in zip(self.thrust, self.chains, strict=True):
+                log.write(thrust_row(sim.t, mb, sl))
+            for k in range(len(mb["M"])):
+                self.balls.write([sim.t, k, *mb["X"][k], *mb["V"][k], *mb["Ff"][k], *mb["Fa"][k]])
+        self.last_good = checkpoint.snapshot_arrays(sim)
+        if self.probe is not None:
+            self.probe.sample(sim.t, self.last_good["x"], self.last_good["kind"])
+        self.n_out += 1
+        self.next_out = self.n_out * self.scene.run.output_interval
+
+    def _snapshot(self, name: str | None = None, arrays: dict | None = None) -> None:
+        arrays = arrays if arrays is not None else checkpoint.snapshot_arrays(self.sim)
+        folder = self.dir / "snapshots"
+        folder.mkdir(exist_ok=True)
+        np.savez(folder / (name or f"snapshot_{self.sim.steps:08d}.npz"), **arrays)
+
+    def _ply(self) -> None:
+        from .export import write_ply
+
+        folder = self.dir / "ply"
+        folder.mkdir(exist_ok=True)
+        write_ply(folder / f"particles_{self.sim.steps:08d}.ply", self.sim)
+
+    def _run_json(self, status: str, error: str | None = None) -> dict[str, Any]:
+        sim, der = self.sim, self.sim.der
+        rate = sim.n_fluid * self.timed_steps / self.step_wall if self.step_wall > 0 else 0.0
+        data: dict[str, Any] = {
+            "scene": self.scene.scene.name,
+            "source": self.opts.source,
+            "arch": self.opts.arch,
+            "threads": self.opts.threads,
+            "dim": sim.dim,
+            "n_fluid": sim.n_fluid,
+            "n_wall": sim.n_wall,
+            "n_body_particles": sim.n_body_particles,
+            "n_total": sim.ps.n,
+            "steps": sim.steps,
+            "sim_time": sim.t,
+            "wall_s": self.step_wall,
+            "setup_s": self.setup_s,
+            "compile_s": self.compile_s,
+            "particle_steps_per_s": rate,
+            "status": status,
+            "h": der.h,
+            "c0": der.c0,
+            "nu_eff": der.nu_eff,
+            "resumed": self.resumed,
+        }
+        if self.frames is not None:
+            data["render_ms_per_frame"] = self.frames.ms_per_frame()
+            data["frames"] = self.frames.count
+        if error:
+            data["error"] = error
+        if self.chains:
+            data.update(self._swim_summary())
+        return data
+
+    def _swim_summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        balls = read_csv(self.dir / "metaballs.csv")
+        sim = self.sim
+        for c, sl in enumerate(self.chains):
+            thrust = read_csv(self.thrust[c].path)
+            tail_k = sl.stop - 1
+            sel = balls["ball"] == tail_k
+            tail = np.stack([balls["x"][sel], balls["y"][sel]], axis=1)
+            n = min(len(tail), len(thrust["t"]))
+            thrust = {k: v[:n] for k, v in thrust.items()}
+            s = summary(
+                thrust, tail[:n], sim.layout.chains[c], sim.der, self.scene.run.settle_cycles
+            )
+            if c == 0:
+                out.update(s)
+            out.setdefault("bodies", []).append(s)
+        return out
+
+    # ------------------------------------------------------------ loop
+    def run(self) -> int:
+        """Step to the scene's duration; returns 0, 3 (failed) or 130/143 (signal)."""
+        sim, scene = self.sim, self.scene
+        write_json(self.dir / "run.json", self._run_json("running"))
+        end = scene.run.duration
+        show = sys.stdout.isatty() if self.opts.progress is None else self.opts.progress
+        bar = None
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=end,
+                initial=sim.t,
+                unit="s(sim)",
+                bar_format=(
+                    "{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}, {postfix}]"
+                ),
+            )
+        status, code, error = "ok", EXIT_OK, None
+        if not self.resumed:
+            self._output()
+            if self.frames is not None:
+                self.frames.maybe_render()
+        with _Signals() as sigs:
+            try:
+                while sim.t < end - 1e-12:
+                    t0 = time.perf_counter()
+                    sim.step()
+                    elapsed = time.perf_counter() - t0
+                    if sim.steps == self.steps_at_start + 1:
+                        self.compile_s = elapsed
+                    else:
+                        self.step_wall += elapsed
+                        self.timed_steps += 1
+                    sim.check()
+                    if sim.t >= self.next_out - 1e-12:
+                        self._output()
+                    if self.frames is not None:
+                        self.frames.maybe_render()
+                    if self.opts.snapshots and sim.steps % self.opts.snapshots == 0:
+                        self._snapshot()
+                    if self.opts.export_ply and sim.steps % self.opts.export_ply == 0:
+                        self._ply()
+                    self._maybe_checkpoint()
+                    if bar is not None:
+                        bar.update(sim.dt)
+                        if self.step_wall > 0:
+                            bar.set_postfix_str(f"{self.timed_steps / self.step_wall:.0f} steps/s")
+                    if self.opts.stop_after_steps and sim.steps >= self.opts.stop_after_steps:
+                        sigs.received = signal.SIGINT
+                    if sigs.received is not None:
+                        status, code = "interrupted", EXIT_SIGNAL[sigs.received]
+                        break
+                else:
+                    if self.next_out - scene.run.output_interval < sim.t - 1e-12:
+                        self._output()
+            except checkpoint.SimulationError as err:
+                status, code, error = "failed", EXIT_FAILED, str(err)
+            finally:
+                if bar is not None:
+                    bar.close()
+                self._finish(status, error)
+        return code
+
+    def _maybe_checkpoint(self) -> None:
+        run = self.scene.run
+        by_steps = run.checkpoint_steps and self.sim.steps % run.checkpoint_steps == 0
+        by_time = run.checkpoint_seconds and (
+            time.monotonic() - self.checkpoint_at >= run.checkpoint_seconds
+        )
+        if by_steps or by_time:
+            self._checkpoint()
+
+    def _checkpoint(self) -> None:
+        checkpoint.save(self.sim, self.dir / checkpoint.FILENAME, n_out=self.n_out)
+        self.checkpoint_at = time.monotonic()
+
+    def _finish(self, status: str, error: str | None) -> None:
+        for log in (self.diag, *self.thrust, self.balls, self.probe):
+            if log is not None:
+                log.close()
+        if self.frames is not None:
+            self.frames.close()
+        if status == "failed":
+            if self.last_good is not None:
+                self._snapshot("snapshot_last_good.npz", self.last_good)
+        else:
+            self._snapshot("snapshot_final.npz" if status == "ok" else None)
+            self._checkpoint()
+        if status != "failed":
+            from .validation import analyse
+
+            analyse(self.dir, self.scene, self.sim)
+        from .plots import plot_run
+
+        plot_run(self.dir, self.scene)
+        write_json(self.dir / "run.json", self._run_json(status, error))
+        if error:
+            print(f"snake-taichi: run failed: {error}", file=sys.stderr)
+        elif status == "interrupted":
+            print(
+                f"snake-taichi: interrupted at t = {self.sim.t:.6g} s; resume with "
+                f"'snake-taichi resume {self.dir}'",
+                file=sys.stderr,
+            )
+
+
+def run_time_estimate(scene: Scene, n_particles: int, rate: float = 2.0e6) -> dict[str, float]:
+    """Estimated steps and wall seconds at ``rate`` particle-steps/s (for ``check``)."""
+    from .derived import derive
+
+    der = derive(scene)
+    dt = scene.time.dt if scene.time.dt > 0 else der.dt_acoustic
+    steps = math.ceil(scene.run.duration / dt)
+    return {"dt": dt, "steps": steps, "wall_s": steps * max(n_particles, 1) / rate}

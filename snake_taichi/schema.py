@@ -1,0 +1,193 @@
+"""The scene schema: typed, frozen dataclasses holding every default, in SI units.
+
+Each field's metadata carries its constraint (``gt``/``ge``/``le``/``choices``/``length``)
+and its unit; :mod:`snake_taichi.config` validates TOML input against it. Scene files
+override these defaults; unknown keys are errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+WALL_MODES = ("reflect", "periodic", "particles")
+WALL_NAMES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
+
+
+def spec(default: Any, unit: str = "", doc: str = "", **rules: Any) -> Any:
+    """A dataclass field with its unit, description and validation rules."""
+    meta = {"unit": unit, "doc": doc, **rules}
+    if isinstance(default, list | tuple | dict):
+        value = tuple(default) if isinstance(default, list) else default
+        return field(default_factory=lambda: value, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """Name and description shown by ``snake-taichi scenes``."""
+
+    name: str = spec("scene", doc="short name used for the run folder")
+    description: str = spec("", doc="one-line description")
+
+
+@dataclass(frozen=True)
+class Walls:
+    """Boundary treatment of each face of the domain."""
+
+    x_min: str = spec("reflect", choices=WALL_MODES, doc="left face")
+    x_max: str = spec("reflect", choices=WALL_MODES, doc="right face")
+    y_min: str = spec("reflect", choices=WALL_MODES, doc="bottom face")
+    y_max: str = spec("reflect", choices=WALL_MODES, doc="top face")
+    z_min: str = spec("reflect", choices=WALL_MODES, doc="back face (3D only)")
+    z_max: str = spec("reflect", choices=WALL_MODES, doc="front face (3D only)")
+    layers: int = spec(3, ge=1, le=8, doc="layers of wall particles for `particles` faces")
+    slip: str = spec("no_slip", choices=("no_slip", "free_slip"), doc="Adami 2012 wall velocity")
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The rectangular field [lower, upper]; its length sets the dimension (2 or 3)."""
+
+    lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3))
+    upper: tuple[float, ...] = spec((10.0, 1.0), unit="m", length=(2, 3))
+    walls: Walls = field(default_factory=Walls)
+
+
+@dataclass(frozen=True)
+class Block:
+    """An axis-aligned box filled with fluid on a square lattice."""
+
+    lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3))
+    upper: tuple[float, ...] = spec((1.0, 1.0), unit="m", length=(2, 3))
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """The fluid: lattice spacing, rest density and where it starts."""
+
+    enabled: bool = spec(True, doc="false for a body in vacuum")
+    spacing: float = spec(0.1, unit="m", gt=0.0, doc="initial particle spacing dx")
+    rest_density: float = spec(1000.0, unit="kg/m^3", gt=0.0, doc="rho0")
+    fill_domain: bool = spec(True, doc="fill the whole domain (ignores blocks)")
+    blocks: tuple[Block, ...] = spec((), doc="boxes of fluid when fill_domain is false")
+
+
+@dataclass(frozen=True)
+class SPH:
+    """Discretisation and fluid model (weakly compressible SPH)."""
+
+    kernel: str = spec("cubic", choices=("cubic", "wendland"), doc="M4 spline or Wendland C2")
+    h_factor: float = spec(1.3, gt=0.5, le=3.0, doc="smoothing length h = h_factor * spacing")
+    density: str = spec("summation", choices=("summation", "continuity"))
+    delta: float = spec(0.1, ge=0.0, le=1.0, doc="delta-SPH diffusion (continuity only)")
+    gamma: float = spec(7.0, gt=0.0, doc="Tait exponent")
+    sound_speed: float = spec(0.0, unit="m/s", ge=0.0, doc="c0; 0 derives 10 * reference_speed")
+    reference_speed: float = spec(1.0, unit="m/s", gt=0.0, doc="U_ref for c0 = 10 U_ref")
+    alpha: float = spec(0.05, ge=0.0, le=2.0, doc="Monaghan (1992) artificial viscosity")
+    viscosity: float = spec(0.0, unit="m^2/s", ge=0.0, doc="kinematic viscosity nu (Morris 1997)")
+    gravity: tuple[float, ...] = spec((0.0, 0.0), unit="m/s^2", length=(2, 3))
+    clamp_negative_pressure: bool = spec(False, doc="set P < 0 to 0 (free surfaces)")
+
+
+@dataclass(frozen=True)
+class Time:
+    """Time stepping: fixed dt, or adaptive from CFL, viscous and force limits."""
+
+    dt: float = spec(0.0, unit="s", ge=0.0, doc="fixed time step; 0 = adaptive")
+    cfl: float = spec(0.25, gt=0.0, le=10.0, doc="acoustic CFL number")
+    dt_min: float = spec(1e-9, unit="s", gt=0.0, doc="a step below this is a failure")
+
+
+@dataclass(frozen=True)
+class Gait:
+    """The paper's harmonic transverse force F_i = -A m w^2 sin(w t + theta_i)."""
+
+    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A")
+    frequency: float = spec(1.0, unit="Hz", ge=0.0, doc="f; omega = 2 pi f")
+    phase_lag: float = spec(0.5235987755982988, unit="rad", doc="theta_i = -i * phase_lag")
+    direction: str = spec("fixed", choices=("fixed", "normal"), doc="transverse direction")
+    internal: bool = spec(False, doc="remove the chain mean so actuation sums to zero")
+    start: str = spec("velocity", choices=("velocity", "ramp"), doc="initial condition")
+    ramp_cycles: float = spec(1.0, gt=0.0, doc="ramp-up length in cycles (start = ramp)")
+
+
+@dataclass(frozen=True)
+class Body:
+    """A chain of metaballs joined by springs; index 0 is the head."""
+
+    count: int = spec(5, ge=1, le=256, doc="number of metaballs")
+    radius: tuple[float, ...] = spec(
+        (0.2,), unit="m", gt=0.0, doc="one radius, or one per metaball"
+    )
+    taper: float = spec(1.0, gt=0.0, le=1.0, doc="tail radius / head radius (single radius)")
+    mass: float = spec(0.0, unit="kg", ge=0.0, doc="metaball mass; 0 uses mass_ratio")
+    mass_ratio: float = spec(1000.0, gt=0.0, doc="metaball mass / fluid particle mass")
+    head: tuple[float, ...] = spec((2.0, 0.5), unit="m", length=(2, 3))
+    direction: tuple[float, ...] = spec((1.0, 0.0), length=(2, 3), doc="head direction")
+    spacing: float = spec(0.45, unit="m", gt=0.0, doc="rest distance between centres")
+    stiffness: float = spec(0.0, unit="N/m", ge=0.0, doc="0 = derived (stiff, stable)")
+    damping: float = spec(0.0, unit="N s/m", ge=0.0, doc="spring damping; 0 = derived")
+    bending: float = spec(0.0, unit="N m/rad", ge=0.0, doc="angular spring between links")
+    coupling: str = spec("boundary", choices=("boundary", "kernel"), doc="fluid coupling")
+    gait: Gait = field(default_factory=Gait)
+
+
+@dataclass(frozen=True)
+class Run:
+    """Length of the run and what it writes."""
+
+    duration: float = spec(1.0, unit="s", gt=0.0, doc="simulated seconds")
+    output_interval: float = spec(0.01, unit="s", gt=0.0, doc="between CSV rows")
+    snapshots: int = spec(0, ge=0, doc="write a .npz every K steps (0 = only at the end)")
+    checkpoint_steps: int = spec(0, ge=0, doc="checkpoint every K steps (0 = off)")
+    checkpoint_seconds: float = spec(600.0, unit="s", ge=0.0, doc="checkpoint every T wall s")
+    settle_cycles: float = spec(1.0, ge=0.0, doc="cycles skipped before the swim summary")
+    max_density_ratio: float = spec(1.5, gt=1.0, doc="rho/rho0 beyond this is a blow-up")
+    analysis: str = spec(
+        "none",
+        choices=("none", "dam_break", "hydrostatic"),
+        doc="validation written beside the run's data",
+    )
+
+
+@dataclass(frozen=True)
+class Render:
+    """Offscreen GGUI rendering of frames and video."""
+
+    enabled: bool = spec(True)
+    width: int = spec(1280, ge=16, le=8192, unit="px")
+    height: int = spec(256, ge=16, le=8192, unit="px")
+    fps: float = spec(30.0, gt=0.0, unit="1/s of simulated time")
+    color_by: str = spec("speed", choices=("speed", "pressure", "vorticity"))
+    colormap: str = spec("viridis", doc="any matplotlib colormap name")
+    range: tuple[float, ...] = spec((0.0, 0.0), length=(2,), doc="colour range; (0,0) = auto")
+    particle_scale: float = spec(1.0, gt=0.0, doc="drawn radius / (spacing/2)")
+    frames: bool = spec(True, doc="write PNG frames beside the video")
+    plot_size: tuple[int, ...] = spec(
+        (1200, 900),
+        unit="px",
+        length=(2,),
+        ge=100,
+        le=8000,
+        doc="size of thrust.png / diagnostics.png",
+    )
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole scene: every section of a TOML preset."""
+
+    scene: SceneInfo = field(default_factory=SceneInfo)
+    domain: Domain = field(default_factory=Domain)
+    fluid: Fluid = field(default_factory=Fluid)
+    sph: SPH = field(default_factory=SPH)
+    time: Time = field(default_factory=Time)
+    bodies: tuple[Body, ...] = spec((), doc="[[bodies]] array of metaball chains")
+    run: Run = field(default_factory=Run)
+    render: Render = field(default_factory=Render)
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension, from the domain."""
+        return len(self.domain.lower)

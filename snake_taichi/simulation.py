@@ -1,0 +1,284 @@
+"""The model: one scene's particles, grid, fluid, bodies and integrator, stepped in time.
+
+>>> from snake_taichi import load_scene, Simulation
+>>> sim = Simulation(load_scene("scenes/fluid_box.toml"))   # doctest: +SKIP
+>>> sim.advance(0.1); x = sim.positions()                   # doctest: +SKIP
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from . import backend
+from .bodies import Bodies
+from .derived import FORCE_DT, VISCOUS_DT, derive
+from .fluid import FluidModel
+from .grid import Grid
+from .integrator import Integrator
+from .kernels import Kernel
+from .layout import build_layout
+from .particles import BODY, FLUID, WALL, Particles
+from .schema import WALL_NAMES, Scene
+
+# indices into the per-step statistics
+S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT = range(5)
+
+
+class SimulationError(RuntimeError):
+    """A numerical failure detected by the per-step checks (exit status 3)."""
+
+    def __init__(self, step: int, t: float, check: str, hint: str) -> None:
+        super().__init__(f"step {step}, t = {t:.6g} s: {check}. {hint}")
+        self.step, self.t, self.check, self.hint = step, t, check, hint
+
+
+@dataclass(frozen=True)
+class StepStats:
+    """Cheap per-step health numbers (fluid and body particles)."""
+
+    max_speed: float  # m/s
+    max_accel: float  # m/s^2
+    max_density_error: float  # max |rho/rho0 - 1| over fluid
+    non_finite: int  # particles with NaN/inf position, velocity or density
+    escaped: int  # fluid particles outside the domain
+
+
+@ti.data_oriented
+class Simulation:
+    """A scene's state and its time stepping. Allocates fields on construction."""
+
+    def __init__(self, scene: Scene, arch: str = "cpu", threads: int = 0) -> None:
+        backend.init(arch, threads)
+        self.scene, self.der = scene, derive(scene)
+        self.dim = scene.dim
+        layout = build_layout(scene, self.der)
+        if layout.n == 0:  # no fluid and no walls: one inert wall particle keeps fields non-empty
+            layout.x = np.asarray([layout.grid_lower], dtype=np.float64)
+            layout.v = np.zeros((1, self.dim))
+            layout.offset = np.zeros((1, self.dim))
+            layout.rho = np.asarray([self.der.rho0])
+            layout.kind = np.asarray([WALL], dtype=np.int32)
+            layout.mass = np.asarray([self.der.mass])
+            layout.owner = np.asarray([-1], dtype=np.int32)
+        self.layout = layout
+        self.n_fluid = layout.count(FLUID)
+        self.n_wall = layout.count(WALL)
+        self.n_body_particles = layout.count(BODY)
+        self.ps = Particles(layout.n, self.dim)
+        self.ps.load(layout)
+        self.kernel = Kernel(scene.sph.kernel, self.dim, self.der.h)
+        walls = scene.domain.walls
+        periodic = tuple(getattr(walls, WALL_NAMES[2 * a]) == "periodic" for a in range(self.dim))
+        self.grid = Grid(self.ps, layout.grid_lower, layout.grid_upper, self.der.support, periodic)
+        self.fluid = FluidModel(scene, self.der, self.ps, self.grid, self.kernel)
+        self.bodies = Bodies(scene, self.der, layout, self.ps, self.kernel)
+        if self.bodies.has_kernel:
+            self.fluid.bodies = self.bodies
+            self.fluid.has_kernel_bodies = True
+        self.integrator = Integrator(scene, self.ps)
+        self.lower, self.upper = tuple(scene.domain.lower), tuple(scene.domain.upper)
+        self.modes = tuple(getattr(walls, WALL_NAMES[i]) for i in range(2 * self.dim))
+        self.escape_tol = float(self.der.dx)
+        self._stats = ti.field(ti.f32, 5)
+        self.t = 0.0
+        self.steps = 0
+        self.dt = 0.0
+        self.stats = StepStats(0.0, 0.0, 0.0, 0, 0)
+        self._refresh(0.0)
+        self.stats = self._measure()
+
+    # ------------------------------------------------------------ stepping
+    def _refresh(self, t: float) -> None:
+        """Neighbour grid, density, pressure and forces at the current positions."""
+        if self.bodies.active:
+            self.bodies.place_particles()
+        self.grid.rebuild()
+        self.fluid.update_density()
+        self.fluid.update_forces()
+        if self.bodies.active:
+            self.bodies.update_forces(t)
+
+    def next_dt(self) -> float:
+        """Fixed dt, or the adaptive limit from acoustic CFL, viscous, force and spring bounds."""
+        if self.scene.time.dt > 0:
+            return self.scene.time.dt
+        der = self.der
+        dt = self.scene.time.cfl * der.h / (der.c0 + self.stats.max_speed)
+        if der.nu > 0:
+            dt = min(dt, VISCOUS_DT * der.h * der.h / der.nu)
+        if self.stats.max_accel > 0:
+            dt = min(dt, FORCE_DT * math.sqrt(der.h / self.stats.max_accel))
+        return min(dt, self.bodies.dt_limit())
+
+    def step(self) -> float:
+        """Advance one velocity-Verlet step; returns the dt taken."""
+        dt = self.next_dt()
+        self.integrator.kick_drift(dt)
+        if self.bodies.active:
+            self.bodies.kick(0.5 * dt)
+            self.bodies.drift(dt)
+        self._refresh(self.t + dt)
+        self.integrator.kick(0.5 * dt)
+        if self.bodies.active:
+            self.bodies.kick(0.5 * dt)
+        self.t += dt
+        self.steps += 1
+        self.dt = dt
+        self.stats = self._measure()
+        return dt
+
+    def advance(self, duration: float) -> None:
+        """Step until ``duration`` more simulated seconds have passed."""
+        end = self.t + duration
+        while self.t < end - 1e-12:
+            self.step()
+
+    # ------------------------------------------------------------ checks
+    @ti.kernel
+    def _measure_kernel(self):
+        ps = self.ps
+        for k in ti.static(range(5)):
+            self._stats[k] = 0.0
+        for i in range(ps.n):
+            if ps.kind[i] != WALL:
+                v, a = ps.v[i], ps.a[i]
+                finite = True
+                for d in ti.static(range(self.dim)):
+                    xd, vd = ps.x[i][d], v[d]
+                    if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
+                        finite = False
+                if ps.kind[i] == FLUID:
+                    r = ps.rho[i]
+                    if not (r == r) or ti.abs(r) > 1e30:
+                        finite = False
+                    ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
+                    ti.atomic_max(self._stats[S_AMAX], a.norm())
+                    out = False
+                    for d in ti.static(range(self.dim)):
+                        if ti.static(self.modes[2 * d] != "periodic"):
+                            lo = self.lower[d] - self.escape_tol
+                            hi = self.upper[d] + self.escape_tol
+                            if ps.x[i][d] < lo or ps.x[i][d] > hi:
+                                out = True
+                    if out:
+                        ti.atomic_add(self._stats[S_OUT], 1.0)
+                if not finite:
+                    ti.atomic_add(self._stats[S_BAD], 1.0)
+                ti.atomic_max(self._stats[S_VMAX], v.norm())
+
+    def _measure(self) -> StepStats:
+        self._measure_kernel()
+        s = self._stats.to_numpy()
+        return StepStats(float(s[0]), float(s[1]), float(s[2]), int(s[3]), int(s[4]))
+
+    def check(self) -> None:
+        """Raise :class:`SimulationError` if the last step went unstable."""
+        s, scene = self.stats, self.scene
+        where = (self.steps, self.t)
+        if s.non_finite or not math.isfinite(s.max_speed) or not math.isfinite(s.max_accel):
+            raise SimulationError(
+                *where,
+                f"NaN or inf in {s.non_finite} particles",
+                f"The time step is too large for the forces: lower time.cfl "
+                f"(now {scene.time.cfl}) or raise sph.sound_speed (c0 = "
+                f"{self.der.c0:g} m/s).",
+            )
+        if s.escaped:
+            raise SimulationError(
+                *where,
+                f"{s.escaped} fluid particles left the domain",
+                "Particles tunnelled through a wall: lower time.cfl, raise "
+                "c0, or add wall layers (domain.walls.layers).",
+            )
+        ratio = 1.0 + s.max_density_error
+        if ratio > scene.run.max_density_ratio:
+            raise SimulationError(
+                *where,
+                f"density ratio rho/rho0 reached {ratio:.3g} (bound {scene.run.max_density_ratio})",
+                f"The fluid is compressing: raise c0 (now {self.der.c0:g} m/s) "
+                f"or lower time.cfl (now {scene.time.cfl}).",
+            )
+        if self.dt and self.dt < scene.time.dt_min:
+            raise SimulationError(
+                *where,
+                f"time step collapsed to {self.dt:.3g} s (floor {scene.time.dt_min:g} s)",
+                "Accelerations are exploding: lower the spring stiffness or "
+                "the gait amplitude, or raise c0.",
+            )
+        if self.bodies.active:
+            stretch = self.bodies.max_stretch_ratio()
+            if stretch > self.bodies.max_stretch:
+                raise SimulationError(
+                    *where,
+                    f"a metaball link stretched by {stretch:.0%}",
+                    "The springs are too soft for the fluid forces: raise "
+                    "bodies.N.stiffness, or lower the gait amplitude.",
+                )
+
+    # ------------------------------------------------------------ numpy views (pid order)
+    def positions(self) -> np.ndarray:
+        """(N, dim) positions of all particles, in original-id order, m."""
+        return self.ps.numpy_by_pid("x")
+
+    def velocities(self) -> np.ndarray:
+        """(N, dim) velocities, m/s."""
+        return self.ps.numpy_by_pid("v")
+
+    def densities(self) -> np.ndarray:
+        """(N,) densities, kg/m^dim."""
+        return self.ps.numpy_by_pid("rho")
+
+    def pressures(self) -> np.ndarray:
+        """(N,) pressures, Pa."""
+        return self.ps.numpy_by_pid("p")
+
+    def kinds(self) -> np.ndarray:
+        """(N,) particle kinds: 0 fluid, 1 wall, 2 metaball boundary."""
+        return self.ps.numpy_by_pid("kind")
+
+    def masses(self) -> np.ndarray:
+        """(N,) particle masses, kg."""
+        return self.ps.numpy_by_pid("mass")
+
+    def accelerations(self) -> np.ndarray:
+        """(N, dim) accelerations of the last force evaluation, m/s^2."""
+        return self.ps.numpy_by_pid("a")
+
+    def metaballs(self) -> dict[str, np.ndarray]:
+        """Metaball state: centres X, velocities V, fluid force Ff, actuation Fa, angle phi."""
+        if not self.bodies.active:
+            return {k: np.zeros((0, self.dim)) for k in ("X", "V", "Ff", "Fa")}
+        b = self.bodies
+        return {
+            "X": b.X.to_numpy().astype(np.float64),
+            "V": b.V.to_numpy().astype(np.float64),
+            "Ff": b.Ff.to_numpy().astype(np.float64),
+            "Fa": b.Fa.to_numpy().astype(np.float64),
+            "phi": b.phi.to_numpy().astype(np.float64),
+            "omega": b.omega.to_numpy().astype(np.float64),
+            "M": b.M.to_numpy().astype(np.float64),
+            "R": b.R.to_numpy().astype(np.float64),
+        }
+
+    def totals(self) -> dict[str, float]:
+        """Kinetic energy (J), momentum (kg m/s) per axis and mass (kg) of fluid plus bodies."""
+        kinds = self.ps.kind.to_numpy()
+        fl = kinds == FLUID
+        v = self.ps.v.to_numpy()[fl].astype(np.float64)
+        m = self.ps.mass.to_numpy()[fl].astype(np.float64)
+        ke = 0.5 * float(np.sum(m * np.sum(v * v, axis=1)))
+        mom = np.sum(m[:, None] * v, axis=0)
+        mass = float(np.sum(m))
+        if self.bodies.active:
+            mb = self.metaballs()
+            ke += 0.5 * float(np.sum(mb["M"] * np.sum(mb["V"] ** 2, axis=1)))
+            inertia = self.bodies.I.to_numpy().astype(np.float64)
+            ke += 0.5 * float(np.sum(inertia * mb["omega"] ** 2))
+            mom = mom + np.sum(mb["M"][:, None] * mb["V"], axis=0)
+            mass += float(np.sum(mb["M"]))
+        out = {"kinetic_energy": ke, "mass": mass}
+        for a, name in enumerate("xyz"[: self.dim]):
+            out[f"momentum_{name}"] = float(mom[a])
+        return out
