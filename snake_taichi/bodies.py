@@ -24,8 +24,30 @@ from .layout import Chain, Layout
 from .particles import BODY, FLUID, Particles
 from .schema import WALL_NAMES, Scene
 
-CONTACT_FACTOR = 4.0  # contact stiffness / spring stiffness
+CONTACT_FACTOR = 1.0  # contact stiffness / spring stiffness
 KERNEL_BLOCKS = 64  # fluid blocks of the deterministic kernel-mode force reduction
+SURFACE_SAMPLES = 257  # table of the rim kernel Phi over [-2h, 2h]
+
+
+def surface_kernel(kind: str, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Phi(s): the 2D kernel's mass beyond a straight rim at signed distance s, and dPhi/ds.
+
+    Phi(s) = int_{u > s} w1(u) du with the marginal w1(u) = int W(sqrt(u^2 + v^2)) dv, so
+    Phi(-2h) = 1 (deep inside the solid), Phi(0) = 1/2, Phi(2h) = 0.
+    """
+    from .kernels import sigma
+
+    s = np.linspace(-2 * h, 2 * h, n)
+    v = np.linspace(-2 * h, 2 * h, 2001)
+    q = np.sqrt(s[:, None] ** 2 + v[None, :] ** 2) / h
+    if kind == "cubic":
+        f = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0))
+    else:
+        f = np.clip(1 - 0.5 * q, 0, None) ** 4 * (1 + 2 * q)
+    w1 = sigma(kind, 2) / h**2 * np.trapezoid(f, v, axis=1)
+    tail = np.concatenate([[0.0], np.cumsum(0.5 * (w1[1:] + w1[:-1]) * np.diff(s))])
+    phi = (tail[-1] - tail) / tail[-1]
+    return phi, -w1 / tail[-1]
 
 
 @ti.data_oriented
@@ -73,14 +95,20 @@ class Bodies:
         self.follow = i32s()  # 1: actuation along the local body normal
         self.nfix = f32v()  # fixed transverse direction
         self.kmode = i32s()  # 1: kernel coupling, 0: boundary particles
-        self.kmass = f32s()  # kernel mode: displaced fluid mass rho0 pi R^2, kg
         self.bp_lo, self.bp_hi = i32s(), i32s()  # pid range of its boundary particles
         self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
+        self.support = der.support
+        self.tab_ds = 2.0 * der.support / (SURFACE_SAMPLES - 1)
+        self.phi_tab = ti.field(ti.f32, SURFACE_SAMPLES)  # Phi(s), s = -2h..2h
+        self.dphi_tab = ti.field(ti.f32, SURFACE_SAMPLES)  # dPhi/ds, 1/m
+        phi, dphi = surface_kernel(scene.sph.kernel, der.h, SURFACE_SAMPLES)
+        self.phi_tab.from_numpy(phi.astype(np.float32))
+        self.dphi_tab.from_numpy(dphi.astype(np.float32))
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
             scene.fluid.enabled
         )
         self.has_boundary = any(c.body.coupling == "boundary" for c in chains)
-        self.max_stretch = 0.5
+        self.stretch_limit = 0.5
         self.omega_spring = 0.0
         if self.active:
             self._load(der, chains, layout.owner)
@@ -91,7 +119,7 @@ class Bodies:
             k: []
             for k in (
                 "X V M I R phase amp w ramp ks cs kb rest prev next first last internal follow "
-                "nfix kmode kmass bp_lo bp_hi"
+                "nfix kmode bp_lo bp_hi"
             ).split()
         }
         k0 = 0
@@ -133,7 +161,6 @@ class Bodies:
                 cols["follow"].append(int(g.direction == "normal"))
                 cols["nfix"].append(nfix)
                 cols["kmode"].append(int(b.coupling == "kernel"))
-                cols["kmass"].append(der.rho0 * math.pi * ch.radii[i] ** 2)
                 cols["bp_lo"].append(int(idx[0]) if len(idx) else 0)
                 cols["bp_hi"].append(int(idx[-1]) + 1 if len(idx) else 0)
             k0 += nb
@@ -162,15 +189,15 @@ class Bodies:
                 r[a] -= self.length[a] * ti.round(r[a] / self.length[a])
         return r
 
-    @ti.kernel
-    def kick(self, dt: ti.f32):
+    @ti.func
+    def kick(self, dt):
         """Half kick: V += F/M dt, omega += tau/I dt."""
         for k in range(self.n):
             self.V[k] += self.F[k] / self.M[k] * dt
             self.omega[k] += self.tau[k] / self.I[k] * dt
 
-    @ti.kernel
-    def drift(self, dt: ti.f32):
+    @ti.func
+    def drift(self, dt):
         """Drift the centres and angles; reflecting walls act on each disc's rim."""
         for k in range(self.n):
             self.X[k] += self.V[k] * dt
@@ -186,7 +213,7 @@ class Bodies:
                         self.X[k][a] = 2.0 * (self.upper[a] - r) - self.X[k][a]
                         self.V[k][a] = -ti.abs(self.V[k][a])
 
-    @ti.kernel
+    @ti.func
     def place_particles(self):
         """Move each boundary particle rigidly with its metaball."""
         ps = self.ps
@@ -204,30 +231,44 @@ class Bodies:
 
     # ------------------------------------------------------------ kernel coupling
     @ti.func
+    def _surface(self, d):
+        """(Phi, dPhi/ds) of the rim kernel at signed distance d from the rim."""
+        u = ti.math.clamp((d + self.support) / self.tab_ds, 0.0, SURFACE_SAMPLES - 1.001)
+        j = ti.cast(ti.floor(u), ti.i32)
+        f = u - j
+        phi = (1 - f) * self.phi_tab[j] + f * self.phi_tab[j + 1]
+        dphi = (1 - f) * self.dphi_tab[j] + f * self.dphi_tab[j + 1]
+        return phi, dphi
+
+    @ti.func
     def _kernel_pair(self, i, k):
         """Acceleration of fluid particle i due to kernel-mode metaball k.
 
-        The metaball is an SPH particle of mass rho0 pi R^2 and smoothing length
-        (R + h) / 2, whose pressure mirrors the fluid's (paper eq. 4 with P_k = P_i).
+        The metaball is the smoothed indicator of its disc, rho_k(x) = rho0 Phi(|x - X_k| - R)
+        (kernels spread over its surface, the paper's fig. 4). The SPH pressure force
+        of the continuous solid, with its pressure mirrored from the fluid, is then
+        -(2 P_i / rho_i^2) grad rho_k; the viscous terms use the rim distance.
         """
         ps = self.ps
         res = ti.Vector.zero(ti.f32, self.dim)
-        hk = 0.5 * (self.R[k] + self.h)
         rij = self.min_image(ps.x[i] - self.X[k])
         r = rij.norm()
-        if r < 2.0 * hk:
-            gw = self.W.grad_at(rij, r, hk)
+        d = r - self.R[k]
+        if d < self.support and r > 0.0:
+            e = rij / r
+            _, dphi = self._surface(d)
+            grad = self.rho0 * dphi * e  # grad rho_k at x_i
             rho_i = ps.rho[i]
-            mk = self.kmass[k]
-            res = -mk * 2.0 * ps.p[i] / (rho_i * rho_i) * gw
-            vij = ps.v[i] - self.V[k]
-            vr = vij.dot(rij)
-            r2e = r * r + self.eta2
+            res = -2.0 * ps.p[i] / (rho_i * rho_i) * grad
+            vik = ps.v[i] - self.V[k]
+            dc = ti.max(d, 0.5 * self.h)
+            r2e = dc * dc + self.eta2
+            vr = vik.dot(e) * dc
             if ti.static(self.alpha > 0.0):
                 if vr < 0.0:
-                    res += mk * self.alpha * self.c0 * hk * vr / (r2e * rho_i) * gw
+                    res += self.alpha * self.c0 * self.h * vr / (r2e * rho_i) * grad
             if ti.static(self.nu > 0.0):
-                res += mk * 2.0 * self.nu / rho_i * rij.dot(gw) / r2e * vij
+                res += 2.0 * self.nu / rho_i * dc * grad.dot(e) / r2e * vik
         return res
 
     @ti.func
@@ -236,9 +277,10 @@ class Bodies:
         rho = 0.0
         for k in range(self.n):
             if self.kmode[k] == 1:
-                hk = 0.5 * (self.R[k] + self.h)
-                r = self.min_image(self.ps.x[i] - self.X[k]).norm()
-                rho += self.kmass[k] * self.W.w_at(r, hk)
+                d = self.min_image(self.ps.x[i] - self.X[k]).norm() - self.R[k]
+                if d < self.support:
+                    phi, _ = self._surface(d)
+                    rho += self.rho0 * phi
         return rho
 
     @ti.func
@@ -250,7 +292,7 @@ class Bodies:
                 acc += self._kernel_pair(i, k)
         return acc
 
-    @ti.kernel
+    @ti.func
     def _kernel_reaction(self):
         ps = self.ps
         chunk = (ps.n + KERNEL_BLOCKS - 1) // KERNEL_BLOCKS
@@ -313,8 +355,8 @@ class Bodies:
             ramp = 0.5 * (1.0 - ti.cos(math.pi * t / self.ramp[k]))
         return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * ramp * self._normal(k)
 
-    @ti.kernel
-    def _forces(self, t: ti.f32):
+    @ti.func
+    def _forces(self, t):
         ps = self.ps
         for k in range(self.n):
             f = ti.Vector.zero(ti.f32, self.dim)
@@ -372,18 +414,17 @@ class Bodies:
             p += self.Fa[k].dot(self.V[k])
         self.power[None] = p
 
-    def update_forces(self, t: float) -> None:
+    @ti.func
+    def update_forces(self, t):
         """All forces and torques on the metaballs at time t (fluid forces already known)."""
-        if self.has_kernel:
+        if ti.static(self.has_kernel):
             self._kernel_reaction()
         self._forces(t)
 
-    @ti.kernel
-    def max_stretch_ratio(self) -> ti.f32:
-        """Largest |d - L0| / L0 over the chain links."""
-        m = 0.0
+    @ti.func
+    def max_stretch(self, out: ti.template()):
+        """Largest |d - L0| / L0 over the chain links, into the 0-d field ``out``."""
         for k in range(self.n):
             if self.next[k] >= 0:
                 d = (self.X[self.next[k]] - self.X[k]).norm()
-                ti.atomic_max(m, ti.abs(d - self.rest[k]) / self.rest[k])
-        return m
+                ti.atomic_max(out[None], ti.abs(d - self.rest[k]) / self.rest[k])

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .simulation import Simulation, SimulationError, StepStats
+from .simulation import Simulation, SimulationError, stats_from
 
 __all__ = ["FILENAME", "SimulationError", "load", "save", "snapshot_arrays"]
 
@@ -69,8 +69,7 @@ def load(sim: Simulation, path: Path) -> dict[str, Any]:
         sim.t = float(data["t"])
         sim.steps = int(data["steps"])
         sim.dt = float(data["dt"])
-        s = data["stats"]
-        sim.stats = StepStats(float(s[0]), float(s[1]), float(s[2]), int(s[3]), int(s[4]))
+        sim.stats = stats_from(data["stats"])
         known = {"t", "steps", "dt", "stats"}
         return {
             k: data[k].item()

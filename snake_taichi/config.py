@@ -240,6 +240,14 @@ def check_scene(scene: Scene, source: str) -> None:
                 )
     if scene.fluid.enabled and not scene.fluid.fill_domain and not scene.fluid.blocks:
         _fail(source, "fluid.blocks", "got none with fill_domain = false; allowed: one or more")
+    for name in ("width", "height"):
+        value = getattr(scene.render, name)
+        if value % 2:
+            _fail(
+                source,
+                f"render.{name}",
+                f"got {value}; allowed: an even number of pixels (H.264 with yuv420p)",
+            )
     lo, hi = scene.render.range
     if (lo, hi) != (0.0, 0.0) and hi <= lo:
         _fail(source, "render.range", f"got {[lo, hi]}; allowed: [low, high] with high > low")

@@ -12,7 +12,7 @@ SOUND_SPEED_FACTOR = 10.0  # c0 = 10 U_ref keeps |rho/rho0 - 1| ~ (U/c0)^2 ~ 1% 
 ART_VISC_FACTOR = 2.0  # nu_art = alpha h c0 / (2 (d + 2)) (Monaghan 2005, sec. 4.5)
 VISCOUS_DT = 0.125  # dt <= 0.125 h^2 / nu (Morris et al. 1997, eq. 36)
 FORCE_DT = 0.25  # dt <= 0.25 sqrt(h / |a|max) (Monaghan 1992)
-SPRING_DT = 0.2  # dt <= 0.2 / omega_spring for the metaball springs (explicit stability)
+SPRING_DT = 0.3  # dt <= 0.3 / omega_spring for the metaball springs (Verlet: < 2 for stability)
 
 
 @dataclass(frozen=True)
@@ -66,11 +66,12 @@ def derive(scene: Scene) -> Derived:
 def spring_constants(mass: float, frequency: float, dt: float) -> tuple[float, float]:
     """Default spring stiffness and damping for metaballs of ``mass``.
 
-    The stiffness puts the spring's natural frequency at 20 gait frequencies (or,
-    for a still body, at 1/20 of the acoustic step's rate), so the chain is nearly
-    inextensible on the gait's time scale; the damping is 10% of critical.
+    The stiffness puts the spring's natural frequency at 5 gait frequencies (or, for
+    a still body, at 1/20 of the acoustic step's rate): the gait's peak force M A w^2
+    then stretches a link by A/25, and the spring's stable step 0.3 / (sqrt 2 w_s)
+    stays near the acoustic one. The damping is 10% of critical.
     """
-    omega = 2 * math.pi * 20 * frequency if frequency > 0 else 0.05 / dt
+    omega = 2 * math.pi * 5 * frequency if frequency > 0 else 0.05 / dt
     k = mass * omega * omega
     c = 0.2 * math.sqrt(k * mass / 2)
     return k, c

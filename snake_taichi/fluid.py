@@ -78,7 +78,7 @@ class FluidModel:
             for a in ti.static(range(self.dim)):
                 acc[2 + a] += ps.v[j][a] * w
 
-    @ti.kernel
+    @ti.func
     def update_density(self):
         """Density (summation) and pressure of fluid; extrapolated wall state."""
         ps = self.ps
@@ -167,7 +167,7 @@ class FluidModel:
         if ps.kind[i] == FLUID:
             acc -= ps.mass[i] * self.pair_accel(i, b, -rbi, r)
 
-    @ti.kernel
+    @ti.func
     def update_forces(self):
         """Fluid accelerations (and density rates); fluid forces on body particles."""
         ps = self.ps

@@ -67,8 +67,9 @@ class Grid:
             idx = idx * self.shape[a] + c[a]
         return idx
 
-    @ti.kernel
-    def _sort(self):
+    @ti.func
+    def sort(self):
+        """Counting sort by cell into ``order`` (stable by pid inside each cell)."""
         ps = self.ps
         for c in range(self.n_cells):
             self.count[c] = 0
@@ -109,10 +110,16 @@ class Grid:
                     m -= 1
                 self.order[m + 1] = item
 
-    def rebuild(self) -> None:
+    @ti.func
+    def rebuild_stage(self):
         """Sort particles by cell and reorder the particle fields."""
-        self._sort()
+        self.sort()
         self.ps.permute(self.order)
+
+    @ti.kernel
+    def rebuild(self):
+        """:meth:`rebuild_stage` as a kernel of its own."""
+        self.rebuild_stage()
 
     @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):

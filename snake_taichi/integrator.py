@@ -26,8 +26,8 @@ class Integrator:
         self.modes = tuple(getattr(dom.walls, WALL_NAMES[i]) for i in range(2 * self.dim))
         self.continuity = scene.sph.density == "continuity"
 
-    @ti.kernel
-    def kick(self, dt: ti.f32):
+    @ti.func
+    def kick(self, dt):
         """v += a dt (a half kick when called with dt/2)."""
         ps = self.ps
         for i in range(ps.n):
@@ -36,8 +36,8 @@ class Integrator:
                 if ti.static(self.continuity):
                     ps.rho[i] += ps.drho[i] * dt
 
-    @ti.kernel
-    def kick_drift(self, dt: ti.f32):
+    @ti.func
+    def kick_drift(self, dt):
         """Steps 1 and 2: half kick, drift, then the domain faces."""
         ps = self.ps
         for i in range(ps.n):

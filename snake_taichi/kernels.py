@@ -88,31 +88,6 @@ class Kernel:
         self.support = SUPPORT * h
 
     @ti.func
-    def w_at(self, r: ti.f32, h: ti.f32) -> ti.f32:
-        """W(r, h) for distance r and smoothing length h."""
-        q = r / h
-        res = 0.0
-        if ti.static(self.kind == "cubic"):
-            res = cubic_f(q)
-        else:
-            res = wendland_f(q, self.dim)
-        return self.sigma * res / h**self.dim
-
-    @ti.func
-    def grad_at(self, rij, r: ti.f32, h: ti.f32):
-        """grad_i W(|x_i - x_j|, h) for rij = x_i - x_j of length r."""
-        q = r / h
-        df = 0.0
-        if ti.static(self.kind == "cubic"):
-            df = cubic_df(q)
-        else:
-            df = wendland_df(q, self.dim)
-        res = ti.Vector.zero(ti.f32, self.dim)
-        if r > 1e-12 * h:
-            res = (self.sigma * df / (h ** (self.dim + 1) * r)) * rij
-        return res
-
-    @ti.func
     def w(self, r: ti.f32) -> ti.f32:
         """W(r, h) at the fluid's smoothing length."""
         q = r / self.h

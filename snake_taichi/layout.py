@@ -17,6 +17,7 @@ from .kernels import sigma
 from .particles import BODY, FLUID, WALL
 from .schema import WALL_NAMES, Body, Scene
 
+FLUID_GAP = 0.45  # fluid starts ~dx/2 outside a metaball's rim, as beside a wall
 BYTES_PER_PARTICLE = 160  # Taichi fields per particle (see particles.py), with scratch
 
 
@@ -155,7 +156,7 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         keep = np.ones(len(fluid), dtype=bool)
         for ch in chains:
             for c, r in zip(ch.centres, ch.radii, strict=True):
-                keep &= np.linalg.norm(fluid - c, axis=1) >= r + 0.25 * dx
+                keep &= np.linalg.norm(fluid - c, axis=1) >= r + FLUID_GAP * dx
         blocks.append(fluid[keep])
         kinds.append(FLUID)
     glo, ghi = wall_extent(scene)

@@ -62,7 +62,7 @@ class Particles:
         self.vw.fill(0.0)
         self.fb.fill(0.0)
 
-    @ti.kernel
+    @ti.func
     def permute(self, order: ti.template()):
         """Reorder the sorted fields so that new index k holds old index order[k]."""
         for k in range(self.n):

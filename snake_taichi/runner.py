@@ -76,6 +76,7 @@ class Runner:
         self.resumed = resume
         self.next_out = 0.0
         self.n_out = 0
+        state: dict[str, Any] = {}
         if resume:
             state = checkpoint.load(self.sim, run_dir / checkpoint.FILENAME)
             self.n_out = state["n_out"]
@@ -104,7 +105,8 @@ class Runner:
         if opts.render and scene.render.enabled:
             from .render import FrameWriter
 
-            self.frames = FrameWriter(self.sim, run_dir, resume=resume)
+            start = int(state.get("n_frames", 0)) if resume else 0
+            self.frames = FrameWriter(self.sim, run_dir, resume=resume, start_frame=start)
         self.probe = None
         if scene.run.analysis == "dam_break":
             from .validation import DamBreakProbe
@@ -187,7 +189,7 @@ class Runner:
             data["frames"] = self.frames.count
         if error:
             data["error"] = error
-        if self.chains:
+        if self.chains and status != "running":
             data.update(self._swim_summary())
         return data
 
@@ -269,6 +271,9 @@ class Runner:
                         self._output()
             except checkpoint.SimulationError as err:
                 status, code, error = "failed", EXIT_FAILED, str(err)
+            except BaseException as err:
+                status, error = "failed", f"internal error: {type(err).__name__}: {err}"
+                raise
             finally:
                 if bar is not None:
                     bar.close()
@@ -285,7 +290,8 @@ class Runner:
             self._checkpoint()
 
     def _checkpoint(self) -> None:
-        checkpoint.save(self.sim, self.dir / checkpoint.FILENAME, n_out=self.n_out)
+        frames = self.frames.count if self.frames is not None else 0
+        checkpoint.save(self.sim, self.dir / checkpoint.FILENAME, n_out=self.n_out, n_frames=frames)
         self.checkpoint_at = time.monotonic()
 
     def _finish(self, status: str, error: str | None) -> None:

@@ -23,7 +23,8 @@ from .particles import BODY, FLUID, WALL, Particles
 from .schema import WALL_NAMES, Scene
 
 # indices into the per-step statistics
-S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT = range(5)
+S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT, S_STRETCH, S_RHOMAX = range(7)
+N_STATS = 7
 
 
 class SimulationError(RuntimeError):
@@ -43,6 +44,16 @@ class StepStats:
     max_density_error: float  # max |rho/rho0 - 1| over fluid
     non_finite: int  # particles with NaN/inf position, velocity or density
     escaped: int  # fluid particles outside the domain
+    max_stretch: float = 0.0  # largest |d - L0| / L0 of a metaball link
+    max_density_ratio: float = 1.0  # largest rho/rho0 over fluid (compression)
+
+
+def stats_from(values) -> StepStats:
+    """StepStats from the raw statistics vector (kernel output or checkpoint)."""
+    v = [float(x) for x in values]
+    return StepStats(
+        v[S_VMAX], v[S_AMAX], v[S_DENS], int(v[S_BAD]), int(v[S_OUT]), v[S_STRETCH], v[S_RHOMAX]
+    )
 
 
 @ti.data_oriented
@@ -81,24 +92,85 @@ class Simulation:
         self.lower, self.upper = tuple(scene.domain.lower), tuple(scene.domain.upper)
         self.modes = tuple(getattr(walls, WALL_NAMES[i]) for i in range(2 * self.dim))
         self.escape_tol = float(self.der.dx)
-        self._stats = ti.field(ti.f32, 5)
+        self._stats = ti.field(ti.f32, N_STATS)
+        self._stretch = ti.field(ti.f32, ())
         self.t = 0.0
         self.steps = 0
         self.dt = 0.0
-        self.stats = StepStats(0.0, 0.0, 0.0, 0, 0)
         self._refresh(0.0)
-        self.stats = self._measure()
 
     # ------------------------------------------------------------ stepping
-    def _refresh(self, t: float) -> None:
+    @ti.func
+    def _forces_stage(self, t):
         """Neighbour grid, density, pressure and forces at the current positions."""
-        if self.bodies.active:
+        if ti.static(self.bodies.active):
             self.bodies.place_particles()
-        self.grid.rebuild()
+        self.grid.rebuild_stage()
         self.fluid.update_density()
         self.fluid.update_forces()
-        if self.bodies.active:
+        if ti.static(self.bodies.active):
             self.bodies.update_forces(t)
+
+    @ti.func
+    def _measure_stage(self):
+        """Per-step health numbers into ``_stats`` (max speed, accel, density error...)."""
+        ps = self.ps
+        for k in ti.static(range(N_STATS)):
+            self._stats[k] = 0.0
+        for i in range(ps.n):
+            if ps.kind[i] != WALL:
+                v, a = ps.v[i], ps.a[i]
+                finite = True
+                for d in ti.static(range(self.dim)):
+                    xd, vd = ps.x[i][d], v[d]
+                    if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
+                        finite = False
+                if ps.kind[i] == FLUID:
+                    r = ps.rho[i]
+                    if not (r == r) or ti.abs(r) > 1e30:
+                        finite = False
+                    ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
+                    ti.atomic_max(self._stats[S_RHOMAX], r / self.der.rho0)
+                    ti.atomic_max(self._stats[S_AMAX], a.norm())
+                    out = False
+                    for d in ti.static(range(self.dim)):
+                        if ti.static(self.modes[2 * d] != "periodic"):
+                            lo = self.lower[d] - self.escape_tol
+                            hi = self.upper[d] + self.escape_tol
+                            if ps.x[i][d] < lo or ps.x[i][d] > hi:
+                                out = True
+                    if out:
+                        ti.atomic_add(self._stats[S_OUT], 1.0)
+                if not finite:
+                    ti.atomic_add(self._stats[S_BAD], 1.0)
+                ti.atomic_max(self._stats[S_VMAX], v.norm())
+        if ti.static(self.bodies.active):
+            self._stretch[None] = 0.0
+            self.bodies.max_stretch(self._stretch)
+            self._stats[S_STRETCH] = self._stretch[None]
+
+    @ti.kernel
+    def _refresh_kernel(self, t: ti.f32):
+        self._forces_stage(t)
+        self._measure_stage()
+
+    @ti.kernel
+    def _step_kernel(self, dt: ti.f32, t_new: ti.f32):
+        """One velocity-Verlet step: kick-drift, forces at t + dt, kick, checks."""
+        self.integrator.kick_drift(dt)
+        if ti.static(self.bodies.active):
+            self.bodies.kick(0.5 * dt)
+            self.bodies.drift(dt)
+        self._forces_stage(t_new)
+        self.integrator.kick(0.5 * dt)
+        if ti.static(self.bodies.active):
+            self.bodies.kick(0.5 * dt)
+        self._measure_stage()
+
+    def _refresh(self, t: float) -> None:
+        """Recompute forces (and stats) at the current positions, e.g. after editing state."""
+        self._refresh_kernel(t)
+        self.stats = self._read_stats()
 
     def next_dt(self) -> float:
         """Fixed dt, or the adaptive limit from acoustic CFL, viscous, force and spring bounds."""
@@ -115,18 +187,11 @@ class Simulation:
     def step(self) -> float:
         """Advance one velocity-Verlet step; returns the dt taken."""
         dt = self.next_dt()
-        self.integrator.kick_drift(dt)
-        if self.bodies.active:
-            self.bodies.kick(0.5 * dt)
-            self.bodies.drift(dt)
-        self._refresh(self.t + dt)
-        self.integrator.kick(0.5 * dt)
-        if self.bodies.active:
-            self.bodies.kick(0.5 * dt)
+        self._step_kernel(dt, self.t + dt)
         self.t += dt
         self.steps += 1
         self.dt = dt
-        self.stats = self._measure()
+        self.stats = self._read_stats()
         return dt
 
     def advance(self, duration: float) -> None:
@@ -136,42 +201,9 @@ class Simulation:
             self.step()
 
     # ------------------------------------------------------------ checks
-    @ti.kernel
-    def _measure_kernel(self):
-        ps = self.ps
-        for k in ti.static(range(5)):
-            self._stats[k] = 0.0
-        for i in range(ps.n):
-            if ps.kind[i] != WALL:
-                v, a = ps.v[i], ps.a[i]
-                finite = True
-                for d in ti.static(range(self.dim)):
-                    xd, vd = ps.x[i][d], v[d]
-                    if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
-                        finite = False
-                if ps.kind[i] == FLUID:
-                    r = ps.rho[i]
-                    if not (r == r) or ti.abs(r) > 1e30:
-                        finite = False
-                    ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
-                    ti.atomic_max(self._stats[S_AMAX], a.norm())
-                    out = False
-                    for d in ti.static(range(self.dim)):
-                        if ti.static(self.modes[2 * d] != "periodic"):
-                            lo = self.lower[d] - self.escape_tol
-                            hi = self.upper[d] + self.escape_tol
-                            if ps.x[i][d] < lo or ps.x[i][d] > hi:
-                                out = True
-                    if out:
-                        ti.atomic_add(self._stats[S_OUT], 1.0)
-                if not finite:
-                    ti.atomic_add(self._stats[S_BAD], 1.0)
-                ti.atomic_max(self._stats[S_VMAX], v.norm())
-
-    def _measure(self) -> StepStats:
-        self._measure_kernel()
+    def _read_stats(self) -> StepStats:
         s = self._stats.to_numpy()
-        return StepStats(float(s[0]), float(s[1]), float(s[2]), int(s[3]), int(s[4]))
+        return stats_from(s)
 
     def check(self) -> None:
         """Raise :class:`SimulationError` if the last step went unstable."""
@@ -192,7 +224,7 @@ class Simulation:
                 "Particles tunnelled through a wall: lower time.cfl, raise "
                 "c0, or add wall layers (domain.walls.layers).",
             )
-        ratio = 1.0 + s.max_density_error
+        ratio = s.max_density_ratio
         if ratio > scene.run.max_density_ratio:
             raise SimulationError(
                 *where,
@@ -207,15 +239,13 @@ class Simulation:
                 "Accelerations are exploding: lower the spring stiffness or "
                 "the gait amplitude, or raise c0.",
             )
-        if self.bodies.active:
-            stretch = self.bodies.max_stretch_ratio()
-            if stretch > self.bodies.max_stretch:
-                raise SimulationError(
-                    *where,
-                    f"a metaball link stretched by {stretch:.0%}",
-                    "The springs are too soft for the fluid forces: raise "
-                    "bodies.N.stiffness, or lower the gait amplitude.",
-                )
+        if s.max_stretch > self.bodies.stretch_limit:
+            raise SimulationError(
+                *where,
+                f"a metaball link stretched by {s.max_stretch:.0%}",
+                "The springs are too soft for the fluid forces: raise "
+                "bodies.N.stiffness, or lower the gait amplitude.",
+            )
 
     # ------------------------------------------------------------ numpy views (pid order)
     def positions(self) -> np.ndarray:

@@ -1,0 +1,52 @@
+"""Shared fixtures: every test runs on ti.cpu and leaves Taichi reset."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+
+from snake_taichi import backend
+from snake_taichi.config import apply_override, read_toml, scene_from_dict
+from snake_taichi.schema import Scene
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENES = ROOT / "scenes"
+
+
+@pytest.fixture(autouse=True)
+def _taichi_reset():
+    """Free every field after each test (Simulation calls ti.init itself)."""
+    yield
+    backend.reset()
+
+
+def scene_from(data: dict, **overrides) -> Scene:
+    """A validated Scene from a raw table plus dotted overrides (``fluid__spacing=...``)."""
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        apply_override(data, key.replace("__", "."), value)
+    return scene_from_dict(data, "<test>")
+
+
+def preset(name: str, **overrides) -> Scene:
+    """A preset from scenes/ with overrides."""
+    return scene_from(read_toml(SCENES / f"{name}.toml"), **overrides)
+
+
+def periodic_box(n: int = 12, dx: float = 0.1, **overrides) -> Scene:
+    """A fully periodic square of n x n fluid particles, no gravity."""
+    data = {
+        "scene": {"name": "periodic_box"},
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [n * dx, n * dx],
+            "walls": {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+        },
+        "fluid": {"spacing": dx},
+        "sph": {"reference_speed": 1.0, "alpha": 0.1},
+        "run": {"duration": 0.1},
+        "render": {"enabled": False},
+    }
+    return scene_from(data, **overrides)

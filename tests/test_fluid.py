@@ -1,0 +1,133 @@
+"""Fluid forces against values computed by hand, and the solver's invariants."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import periodic_box, preset, scene_from
+
+from snake_taichi.particles import FLUID
+from snake_taichi.simulation import Simulation
+
+
+def isolated_block(alpha: float, nu: float, density: str = "summation"):
+    """Four fluid particles (a 2 x 2 block, dx = 0.1) far from any wall."""
+    data = {
+        "domain": {"lower": [0.0, 0.0], "upper": [2.0, 2.0]},
+        "fluid": {
+            "spacing": 0.1,
+            "fill_domain": False,
+            "blocks": [{"lower": [0.9, 0.9], "upper": [1.1, 1.1]}],
+        },
+        "sph": {"alpha": alpha, "viscosity": nu, "reference_speed": 1.0, "density": density},
+        "render": {"enabled": False},
+    }
+    return scene_from(data)
+
+
+def cubic_w(r, h):
+    q = r / h
+    f = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0.0))
+    return 10 / (7 * math.pi * h * h) * f
+
+
+def cubic_grad(rij, h):
+    r = np.linalg.norm(rij)
+    q = r / h
+    df = -3 * q + 2.25 * q * q if q < 1 else (-0.75 * (2 - q) ** 2 if q < 2 else 0.0)
+    return 10 / (7 * math.pi * h**3) * df / r * rij
+
+
+def hand_accelerations(x, v, m, h, rho0, c0, gamma, alpha, nu):
+    """The paper's pressure force, Monaghan's viscosity and Morris's, written out."""
+    n = len(x)
+    rho = np.array(
+        [sum(m * cubic_w(np.linalg.norm(x[i] - x[j]), h) for j in range(n)) for i in range(n)]
+    )
+    p = rho0 * c0**2 / gamma * ((rho / rho0) ** gamma - 1)
+    a = np.zeros_like(x)
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            rij, vij = x[i] - x[j], v[i] - v[j]
+            r = np.linalg.norm(rij)
+            g = cubic_grad(rij, h)
+            a[i] -= m * (p[i] / rho[i] ** 2 + p[j] / rho[j] ** 2) * g
+            eta2 = 0.01 * h * h
+            if vij @ rij < 0:
+                mu = h * (vij @ rij) / (r * r + eta2)
+                a[i] -= m * (-alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))) * g
+            a[i] += (
+                m * nu * (rho[i] + rho[j]) / (rho[i] * rho[j]) * (rij @ g) / (r * r + eta2) * vij
+            )
+    return a, rho, p
+
+
+@pytest.mark.parametrize("alpha,nu", [(0.0, 0.0), (0.5, 0.0), (0.0, 0.01), (0.3, 0.02)])
+def test_forces_match_hand_computation(alpha: float, nu: float) -> None:
+    sim = Simulation(isolated_block(alpha, nu))
+    rng = np.random.default_rng(2)
+    x = sim.positions() + rng.uniform(-0.02, 0.02, size=(4, 2))
+    v = rng.uniform(-0.5, 0.5, size=(4, 2))
+    sim.ps.x.from_numpy(x[sim.ps.pid.to_numpy()].astype(np.float32))
+    sim.ps.v.from_numpy(v[sim.ps.pid.to_numpy()].astype(np.float32))
+    sim._refresh(0.0)
+    der = sim.der
+    x32, v32 = x.astype(np.float32).astype(float), v.astype(np.float32).astype(float)
+    want, rho, p = hand_accelerations(
+        x32, v32, der.mass, der.h, der.rho0, der.c0, der.gamma, alpha, nu
+    )
+    assert np.allclose(sim.densities(), rho, rtol=1e-5)
+    assert np.allclose(sim.pressures(), p, rtol=1e-3, atol=1e-3 * np.abs(p).max())
+    got = sim.accelerations()
+    assert np.allclose(got, want, rtol=2e-3, atol=2e-3 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("density", ["summation", "continuity"])
+def test_periodic_box_conserves_momentum_and_mass(density: str) -> None:
+    sim = Simulation(periodic_box(n=16, sph__density=density, sph__viscosity=1e-3))
+    rng = np.random.default_rng(4)
+    pid = sim.ps.pid.to_numpy()
+    x = sim.positions() + rng.uniform(-0.02, 0.02, size=(sim.ps.n, 2))
+    v = rng.normal(0, 0.1, size=(sim.ps.n, 2))
+    v -= v.mean(axis=0) - 0.05  # a net drift of 0.05 m/s along both axes
+    sim.ps.x.from_numpy((x[pid] % 1.6).astype(np.float32))
+    sim.ps.v.from_numpy(v[pid].astype(np.float32))
+    sim._refresh(0.0)
+    before = sim.totals()
+    scale = before["mass"] * 0.1  # sum m |v|, the round-off scale of the momentum
+    for _ in range(100):
+        sim.step()
+        sim.check()
+    after = sim.totals()
+    # f32 pair forces cancel exactly pair by pair; what is left is the round-off of
+    # summing O(30) neighbour terms per particle each step.
+    assert abs(after["momentum_x"] - before["momentum_x"]) < 1e-4 * scale
+    assert abs(after["momentum_y"] - before["momentum_y"]) < 1e-4 * scale
+    assert after["mass"] == before["mass"]
+    assert sorted(sim.ps.pid.to_numpy()) == list(range(sim.ps.n))
+
+
+def test_lattice_at_rest_stays_at_rest() -> None:
+    sim = Simulation(periodic_box(n=12))
+    x0 = sim.positions()
+    for _ in range(200):
+        sim.step()
+    # A periodic lattice is an equilibrium: forces cancel by symmetry. What is left is
+    # f32 round-off of the lattice coordinates: eps * c0^2/h ~ 1e-4 m/s^2 over 0.65 s,
+    # i.e. ~1e-5 m/s. A missing neighbour or a sign error gives accelerations of order
+    # c0^2/h * 1e-2 ~ 10 m/s^2, so speeds of m/s: the bound 1e-4 U_ref separates them.
+    assert sim.stats.max_speed < 1e-4
+    assert np.abs(sim.positions() - x0).max() < 1e-5
+
+
+def test_fluid_box_stays_inside_field() -> None:
+    sim = Simulation(preset("fluid_box"))
+    assert sim.n_fluid == 1000
+    sim.advance(1.0)
+    sim.check()
+    x = sim.positions()[sim.kinds() == FLUID]
+    assert x[:, 0].min() >= 0.0 and x[:, 0].max() <= 10.0
+    assert x[:, 1].min() >= 0.0 and x[:, 1].max() <= 1.0
+    assert sim.totals()["mass"] == pytest.approx(1000 * 10.0)

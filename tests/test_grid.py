@@ -1,0 +1,123 @@
+"""The neighbour grid against an O(N^2) brute-force search."""
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from snake_taichi import backend
+from snake_taichi.grid import Grid
+from snake_taichi.particles import Particles
+
+
+@ti.data_oriented
+class NeighbourProbe:
+    """Per particle: neighbour count, sum of neighbour ids and of their squares."""
+
+    def __init__(self, grid: Grid) -> None:
+        self.grid, n = grid, grid.ps.n
+        self.count = ti.field(ti.i64, n)
+        self.ids = ti.field(ti.i64, n)
+        self.ids2 = ti.field(ti.i64, n)
+
+    @ti.func
+    def _task(self, i, j, rij, r, acc: ti.template()):
+        pid = ti.cast(self.grid.ps.pid[j], ti.i64)
+        acc += ti.Vector([1, pid, pid * pid], dt=ti.i64)
+
+    @ti.kernel
+    def run(self):
+        for i in range(self.grid.ps.n):
+            acc = ti.Vector([0, 0, 0], dt=ti.i64)
+            self.grid.for_each_neighbour(i, self._task, acc)
+            pid = self.grid.ps.pid[i]
+            self.count[pid] = acc[0]
+            self.ids[pid] = acc[1]
+            self.ids2[pid] = acc[2]
+
+
+def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
+    d = x[:, None, :] - x[None, :, :]
+    if lengths is not None:
+        per = np.isfinite(lengths)
+        d[..., per] -= lengths[per] * np.round(d[..., per] / lengths[per])
+    near = (d**2).sum(axis=2) < support**2
+    ids = np.arange(len(x), dtype=np.int64)
+    return near.sum(axis=1), near @ ids, near @ (ids * ids)
+
+
+def grid_result(x, lower, upper, support, periodic):
+    backend.init("cpu")
+    ps = Particles(len(x), x.shape[1])
+    ps.x.from_numpy(x.astype(np.float32))
+    ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
+    grid = Grid(ps, lower, upper, support, periodic)
+    grid.rebuild()
+    probe = NeighbourProbe(grid)
+    probe.run()
+    starts, counts = grid.start.to_numpy(), grid.count.to_numpy()
+    assert counts.sum() == len(x)
+    assert np.all(starts == np.concatenate([[0], np.cumsum(counts)[:-1]]))
+    assert sorted(ps.pid.to_numpy()) == list(range(len(x)))
+    return probe.count.to_numpy(), probe.ids.to_numpy(), probe.ids2.to_numpy()
+
+
+def configurations():
+    rng = np.random.default_rng(7)
+    uniform = rng.uniform(0, 1, size=(600, 2))
+    clustered = np.concatenate(
+        [rng.normal(c, 0.03, size=(150, 2)) for c in ((0.2, 0.2), (0.8, 0.5), (0.5, 0.9))]
+    ).clip(0, 0.999)
+    border = np.concatenate(
+        [rng.uniform(0, 1, size=(200, 2)) * [1, 0.02], rng.uniform(0, 1, size=(200, 2)) * [0.02, 1]]
+    )
+    border = np.concatenate([border, 1 - border * 0.999])
+    return {"uniform": uniform, "clustered": clustered, "border": border}
+
+
+@pytest.mark.parametrize("name", ["uniform", "clustered", "border"])
+def test_grid_matches_brute_force(name: str) -> None:
+    x = configurations()[name]
+    support = 0.07
+    got = grid_result(x, (0.0, 0.0), (1.0, 1.0), support, (False, False))
+    want = brute_force(x.astype(np.float32).astype(np.float64), support, None)
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (True, False)])
+def test_periodic_grid_matches_brute_force(periodic) -> None:
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 1, size=(800, 2)) * [1.0, 0.5]
+    x[:100, 0] = rng.uniform(0, 0.05, 100)  # crowd the seam
+    x[100:200, 0] = rng.uniform(0.95, 1.0, 100)
+    support = 0.1
+    got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic)
+    lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
+    want = brute_force(x.astype(np.float32).astype(np.float64), support, lengths)
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
+
+
+def test_grid_3d_matches_brute_force() -> None:
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 1, size=(500, 3))
+    got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, (False, True, False))
+    want = brute_force(
+        x.astype(np.float32).astype(np.float64), 0.15, np.array([np.inf, 1.0, np.inf])
+    )
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
+
+
+def test_order_within_cells_is_stable() -> None:
+    rng = np.random.default_rng(11)
+    x = rng.uniform(0, 1, size=(400, 2))
+    backend.init("cpu")
+    ps = Particles(len(x), 2)
+    ps.x.from_numpy(x.astype(np.float32))
+    ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
+    grid = Grid(ps, (0.0, 0.0), (1.0, 1.0), 0.1, (False, False))
+    grid.rebuild()
+    pid = ps.pid.to_numpy()
+    for s, c in zip(grid.start.to_numpy(), grid.count.to_numpy(), strict=True):
+        assert np.all(np.diff(pid[s : s + c]) > 0)
