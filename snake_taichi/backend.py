@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import taichi as ti
-
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
 
 _state: dict[str, object] = {}
@@ -15,6 +13,8 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     Calling again with different settings re-initialises Taichi, which frees every
     field allocated before; tests use this to start each case clean.
     """
+    import taichi as ti
+
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; allowed: {', '.join(ARCHES)}")
     key = (arch, threads, debug)
@@ -36,5 +36,7 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
 
 def reset() -> None:
     """Forget the current initialisation so the next :func:`init` starts afresh."""
+    import taichi as ti
+
     _state.clear()
     ti.reset()

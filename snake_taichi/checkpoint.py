@@ -7,6 +7,7 @@ order, so that a resumed run continues bit for bit as if it had never stopped.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -44,10 +45,7 @@ def save(sim: Simulation, path: Path, **extra: Any) -> None:
         t=np.float64(sim.t),
         steps=np.int64(sim.steps),
         dt=np.float64(sim.dt),
-        stats=np.asarray(
-            [s.max_speed, s.max_accel, s.max_density_error, s.non_finite, s.escaped],
-            dtype=np.float64,
-        ),
+        stats=np.asarray(dataclasses.astuple(s), dtype=np.float64),
         **{k: np.asarray(v) for k, v in extra.items()},
     )
     tmp = path.with_name(path.name + ".tmp")

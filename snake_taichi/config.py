@@ -303,11 +303,9 @@ def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
             f"across the smallest metaball (diameter {2 * min(radii):g} m); allowed: <= "
             f"{min(radii):g} m",
         )
-    norm = math.hypot(*body.direction)
-    ux, uy = body.direction[0] / norm, body.direction[1] / norm
-    for j, r in enumerate(radii):
-        cx = body.head[0] - ux * body.spacing * j
-        cy = body.head[1] - uy * body.spacing * j
+    from .layout import chain_centres
+
+    for j, (r, (cx, cy)) in enumerate(zip(radii, chain_centres(body), strict=True)):
         for ax, c in enumerate((cx, cy)):
             lo, hi = dom.lower[ax], dom.upper[ax]
             wall_lo = getattr(dom.walls, WALL_NAMES[2 * ax])

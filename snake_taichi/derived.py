@@ -11,7 +11,6 @@ from .schema import Scene
 SOUND_SPEED_FACTOR = 10.0  # c0 = 10 U_ref keeps |rho/rho0 - 1| ~ (U/c0)^2 ~ 1% (Monaghan 1994)
 ART_VISC_FACTOR = 2.0  # nu_art = alpha h c0 / (2 (d + 2)) (Monaghan 2005, sec. 4.5)
 VISCOUS_DT = 0.125  # dt <= 0.125 h^2 / nu (Morris et al. 1997, eq. 36)
-FORCE_DT = 0.25  # dt <= 0.25 sqrt(h / |a|max) (Monaghan 1992)
 SPRING_DT = 0.3  # dt <= 0.3 / omega_spring for the metaball springs (Verlet: < 2 for stability)
 
 

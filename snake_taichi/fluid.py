@@ -125,8 +125,10 @@ class FluidModel:
                 pterm += ps.p[j] / (rho_j * rho_j)
                 vj = ps.vw[j]
                 viscous = ti.static(self.no_slip)
-            else:  # BODY: pressure mirrored on the boundary (Akinci 2012, eq. 10)
+            else:  # BODY: P_b = P_i, rho_b = rho_i mirrored onto the boundary (Akinci 2012);
+                # a boundary pushes, never pulls: tension is not mirrored
                 rho_j = rho_i
+                pterm = 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i)
             mj = ps.mass[j]
             res = -mj * pterm * gw
             if viscous:

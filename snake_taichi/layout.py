@@ -17,6 +17,7 @@ from .kernels import sigma
 from .particles import BODY, FLUID, WALL
 from .schema import WALL_NAMES, Body, Scene
 
+BOUNDARY_SPACING = 0.5  # metaball boundary particles at dx/2: no gaps for fluid to enter
 FLUID_GAP = 0.45  # fluid starts ~dx/2 outside a metaball's rim, as beside a wall
 BYTES_PER_PARTICLE = 160  # Taichi fields per particle (see particles.py), with scratch
 
@@ -97,17 +98,37 @@ def estimate_counts(scene: Scene) -> dict[str, int]:
     n_wall = total - inner
     n_body = 0.0
     for body in scene.bodies:
-        n_body += sum(math.pi * (r / dx) ** 2 for r in body_radii(body))
+        n_body += sum(math.pi * (r / (BOUNDARY_SPACING * dx)) ** 2 for r in body_radii(body))
     return {"fluid": int(n_fluid), "wall": int(n_wall), "body": int(n_body)}
 
 
-def _chain(scene: Scene, body: Body, particle_mass: float) -> Chain:
+def chain_centres(body: Body) -> np.ndarray:
+    """Initial metaball centres, head first.
+
+    On the rest line behind the head; with ``gait.start = "velocity"`` each metaball
+    starts on the wave, displaced by A sin(theta_i) along the normal, so that it
+    oscillates about the rest line. Links keep their rest length L0 either way.
+    """
     t = np.asarray(body.direction, dtype=np.float64)
     t = t / np.linalg.norm(t)
-    k = np.arange(body.count)[:, None]
-    centres = np.asarray(body.head)[None, :] - k * body.spacing * t[None, :]
+    n = np.array([-t[1], t[0]])
+    g = body.gait
+    lateral = np.zeros(body.count)
+    if g.start == "velocity":
+        lateral = g.amplitude * np.sin(-np.arange(body.count) * g.phase_lag)
+    along = np.zeros(body.count)
+    for i in range(1, body.count):
+        dy = lateral[i] - lateral[i - 1]
+        along[i] = along[i - 1] - math.sqrt(max(body.spacing**2 - dy * dy, 0.0))
+    return np.asarray(body.head)[None, :] + along[:, None] * t + lateral[:, None] * n
+
+
+def _chain(body: Body, particle_mass: float) -> Chain:
+    t = np.asarray(body.direction, dtype=np.float64)
     mass = body.mass if body.mass > 0 else body.mass_ratio * particle_mass
-    return Chain(centres, np.asarray(body_radii(body)), mass, t, body)
+    return Chain(
+        chain_centres(body), np.asarray(body_radii(body)), mass, t / np.linalg.norm(t), body
+    )
 
 
 def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
@@ -145,7 +166,7 @@ def akinci_volumes(offsets: np.ndarray, kernel: str, h: float) -> np.ndarray:
 def build_layout(scene: Scene, der: Derived) -> Layout:
     """All particles of the scene's initial state."""
     dim, dx = scene.dim, der.dx
-    chains = [_chain(scene, b, der.mass) for b in scene.bodies]
+    chains = [_chain(b, der.mass) for b in scene.bodies]
     blocks: list[np.ndarray] = []
     kinds: list[int] = []
     if scene.fluid.enabled:
@@ -177,7 +198,7 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
     for ch in chains:
         for c, r in zip(ch.centres, ch.radii, strict=True):
             if ch.body.coupling == "boundary" and scene.fluid.enabled:
-                off = ring_offsets(float(r), dx, der.support)
+                off = ring_offsets(float(r), BOUNDARY_SPACING * dx, der.support)
                 vol = akinci_volumes(off, scene.sph.kernel, der.h)
                 body_x.append(c[None, :] + off)
                 body_off.append(off)

@@ -266,9 +266,6 @@ class Runner:
                     if sigs.received is not None:
                         status, code = "interrupted", EXIT_SIGNAL[sigs.received]
                         break
-                else:
-                    if self.next_out - scene.run.output_interval < sim.t - 1e-12:
-                        self._output()
             except checkpoint.SimulationError as err:
                 status, code, error = "failed", EXIT_FAILED, str(err)
             except BaseException as err:

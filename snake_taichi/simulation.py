@@ -13,7 +13,7 @@ import taichi as ti
 
 from . import backend
 from .bodies import Bodies
-from .derived import FORCE_DT, VISCOUS_DT, derive
+from .derived import VISCOUS_DT, derive
 from .fluid import FluidModel
 from .grid import Grid
 from .integrator import Integrator
@@ -181,7 +181,7 @@ class Simulation:
         if der.nu > 0:
             dt = min(dt, VISCOUS_DT * der.h * der.h / der.nu)
         if self.stats.max_accel > 0:
-            dt = min(dt, FORCE_DT * math.sqrt(der.h / self.stats.max_accel))
+            dt = min(dt, self.scene.time.cfl * math.sqrt(der.h / self.stats.max_accel))
         return min(dt, self.bodies.dt_limit())
 
     def step(self) -> float:

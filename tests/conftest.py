@@ -50,3 +50,16 @@ def periodic_box(n: int = 12, dx: float = 0.1, **overrides) -> Scene:
         "render": {"enabled": False},
     }
     return scene_from(data, **overrides)
+
+
+@pytest.fixture
+def vulkan():
+    """Skip render tests without Vulkan locally; in CI (CI=true) a missing driver fails."""
+    import os
+
+    from snake_taichi.render import vulkan_available
+
+    if not vulkan_available():
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI=true but no Vulkan driver: render tests must not be skipped")
+        pytest.skip("no Vulkan driver (install mesa-vulkan-drivers)")

@@ -1,0 +1,149 @@
+"""Rendered frames checked for content, the video, the plots and a cut-short run."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from conftest import ROOT, SCENES, preset
+
+from snake_taichi.render import BACKGROUND, SNAKE_COLOUR, FrameWriter, View
+from snake_taichi.simulation import Simulation
+
+pytestmark = pytest.mark.usefixtures("vulkan")
+
+
+def pixel_of(view: View, x: float, y: float) -> tuple[int, int]:
+    """(row, column) of world point (x, y) in a top-row-first image."""
+    ox, oy = view.origin
+    col = int((x - ox) * view.scale)
+    row = view.height - 1 - int((y - oy) * view.scale)
+    return row, col
+
+
+def is_snake(rgb: np.ndarray) -> bool:
+    hue = rgb / max(rgb.max(), 1e-6)
+    return rgb[0] > 0.3 and abs(hue - SNAKE_COLOUR / SNAKE_COLOUR.max()).max() < 0.15
+
+
+def test_frame_content(tmp_path) -> None:
+    # The snake sits below the centre line, so a flipped image would put it above.
+    scene = preset("sea_snake", bodies__0__head=[3.5, 0.35], render__width=640, render__height=64)
+    sim = Simulation(scene)
+    fw = FrameWriter(sim, tmp_path)
+    first = fw.render()
+    sim.advance(0.25)
+    second = fw.render()
+    mb = sim.metaballs()
+    for x, y in mb["X"]:
+        r, c = pixel_of(fw.view, x, y)
+        assert is_snake(second[r, c]), (x, y, second[r, c])
+        rf, cf = pixel_of(fw.view, x, 1.0 - y)  # where a vertical flip would put it
+        assert not is_snake(second[rf, cf])
+    # fluid-coloured pixels in the fluid, away from the snake
+    r, c = pixel_of(fw.view, 8.0, 0.5)
+    patch = second[r - 3 : r + 4, c - 3 : c + 4].reshape(-1, 3)
+    assert np.abs(patch - np.asarray(BACKGROUND)).max(axis=1).max() > 0.2
+    assert not any(is_snake(p) for p in patch)
+    # successive frames differ while the snake moves
+    assert np.abs(first - second).mean() > 1e-3
+
+
+def test_run_writes_video_frames_and_plots(tmp_path) -> None:
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-m",
+        "snake_taichi",
+        "run",
+        str(SCENES / "sea_snake.toml"),
+        "--duration",
+        "0.5",
+        "--set",
+        "render.fps=20",
+        "--set",
+        "render.width=320",
+        "--set",
+        "render.height=32",
+        "--set",
+        "render.plot_size=[640, 480]",
+        "--out",
+        str(out),
+    ]
+    subprocess.run(
+        cmd,
+        check=True,
+        capture_output=True,
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    frames = sorted((out / "frames").glob("frame_*.png"))
+    assert len(frames) == 11  # t = 0, 0.05, ..., 0.5
+    video = iio.imread(out / "swim.mp4", plugin="pyav") if _has_pyav() else None
+    if video is None:
+        import imageio
+
+        reader = imageio.get_reader(out / "swim.mp4", "ffmpeg")
+        video = np.stack(list(reader))
+    assert video.shape[0] == 11 and video.shape[1:3] == (32, 320)
+    thrust = iio.imread(out / "thrust.png")
+    assert thrust.shape[:2] == (480, 640)
+    run = json.loads((out / "run.json").read_text())
+    assert run["frames"] == 11 and run["render_ms_per_frame"] > 0
+
+
+def _has_pyav() -> bool:
+    try:
+        import av  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def test_sigint_leaves_playable_video_and_data(tmp_path) -> None:
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-m",
+        "snake_taichi",
+        "run",
+        str(SCENES / "sea_snake.toml"),
+        "--duration",
+        "60",
+        "--set",
+        "render.width=320",
+        "--set",
+        "render.height=32",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        frames = list((out / "frames").glob("*.png")) if (out / "frames").exists() else []
+        if len(frames) >= 8:
+            break
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err.decode()
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "interrupted"
+    assert (out / "checkpoint.npz").exists()
+    rows = (out / "thrust.csv").read_text().splitlines()
+    assert len(rows) > 5
+    import imageio
+
+    n = sum(1 for _ in imageio.get_reader(out / "swim.mp4", "ffmpeg"))
+    assert n >= 8 and n == run["frames"]
