@@ -3,7 +3,8 @@
 Sources (see docs/physics.md for the full list and the deviations from the paper):
 - density by summation rho_i = sum_j m_j W_ij (paper, eq. 2);
 - continuity d rho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij (Monaghan 1992, eq. 4.3)
-  with delta-SPH diffusion (Molteni & Colagrossi 2009, eq. 8);
+  with delta-SPH diffusion (Molteni & Colagrossi 2009, eq. 8) of the departure from
+  hydrostatics (Fourtakas, Dominguez, Vacondio & Rogers 2019);
 - Tait equation P = P0 [(rho/rho0)^gamma - 1], P0 = rho0 c0^2 / gamma (paper; Monaghan 1994);
 - symmetric pressure force -m_j (P_i/rho_i^2 + P_j/rho_j^2) grad_i W_ij (paper, eq. 4);
 - artificial viscosity Pi_ij (Monaghan 1992, eq. 4.2);
@@ -43,8 +44,13 @@ class FluidModel:
         self.clamp = scene.sph.clamp_negative_pressure
         self.no_slip = scene.domain.walls.slip == "no_slip"
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
+        self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
         self.has_kernel_bodies = False
+
+    @ti.func
+    def g_vec(self):
+        return ti.Vector(self.gravity, dt=ti.f32)
 
     # ------------------------------------------------------------ equation of state
     @ti.func
@@ -79,9 +85,22 @@ class FluidModel:
                 acc[2 + a] += ps.v[j][a] * w
 
     @ti.func
-    def update_density(self):
-        """Density (summation) and pressure of fluid; extrapolated wall state."""
+    def update_density(self, dt):
+        """Fluid density and pressure, then the extrapolated wall state.
+
+        Summation: rho from the positions. Continuity: rho drifts like a position,
+        rho += dt * drho(x_{n+1}, v_{n+1/2}), from the rates of all particles first.
+        """
         ps = self.ps
+        if ti.static(self.continuity):
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID:
+                    d = 0.0
+                    self.grid.for_each_neighbour(i, self._continuity_task, d)
+                    ps.drho[i] = d
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID:
+                    ps.rho[i] += ps.drho[i] * dt
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
                 if ti.static(not self.continuity):
@@ -124,7 +143,8 @@ class FluidModel:
             elif kj == WALL:
                 pterm += ps.p[j] / (rho_j * rho_j)
                 vj = ps.vw[j]
-                viscous = ti.static(self.no_slip)
+                if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
+                    viscous = False
             else:  # BODY: P_b = P_i, rho_b = rho_i mirrored onto the boundary (Akinci 2012);
                 # a boundary pushes, never pulls: tension is not mirrored
                 rho_j = rho_i
@@ -160,7 +180,9 @@ class FluidModel:
             acc += ps.mass[j] * (ps.v[i] - vj).dot(gw)
             if ti.static(self.delta > 0.0):
                 if ps.kind[j] == FLUID:
-                    psi = 2.0 * (ps.rho[i] - ps.rho[j]) * rij.dot(gw) / (r * r + self.eta2)
+                    # diffuse only the departure from hydrostatics (Fourtakas et al. 2019)
+                    drho = ps.rho[i] - ps.rho[j] - self.hydro * rij.dot(self.g_vec())
+                    psi = 2.0 * drho * rij.dot(gw) / (r * r + self.eta2)
                     acc += self.delta * self.h * self.c0 * psi * ps.mass[j] / ps.rho[j]
 
     @ti.func
@@ -180,10 +202,6 @@ class FluidModel:
                 if ti.static(self.has_kernel_bodies):
                     acc += self.bodies.kernel_accel(i)
                 ps.a[i] = acc
-                if ti.static(self.continuity):
-                    d = 0.0
-                    self.grid.for_each_neighbour(i, self._continuity_task, d)
-                    ps.drho[i] = d
         for b in range(ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)

@@ -130,7 +130,7 @@ class Grid:
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
-        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+        for off in ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim))):  # not unrolled: compile time
             cj = ci + off
             shift = ti.Vector.zero(ti.f32, self.dim)
             ok = True

@@ -1,8 +1,10 @@
 """Velocity Verlet (paper, section 2.3) as its steps, and the domain's walls.
 
-    1. half kick   v += a dt/2        (rho += drho dt/2 with the continuity equation)
+    1. half kick   v += a dt/2
     2. drift       x += v dt          then reflecting / periodic faces
-    3. forces      a(x, v)            (done by the fluid and body models)
+    3. forces      a(x, v)            (done by the fluid and body models; with the
+                                       continuity equation rho drifts like x first:
+                                       rho += dt drho(x, v), see fluid.update_density)
     4. half kick   v += a dt/2
 
 Reflecting faces follow the paper: a particle that leaves the field has its normal
@@ -24,17 +26,14 @@ class Integrator:
         dom = scene.domain
         self.lower, self.upper = tuple(dom.lower), tuple(dom.upper)
         self.modes = tuple(getattr(dom.walls, WALL_NAMES[i]) for i in range(2 * self.dim))
-        self.continuity = scene.sph.density == "continuity"
 
     @ti.func
-    def kick(self, dt):
-        """v += a dt (a half kick when called with dt/2)."""
+    def kick(self, dt, damp):
+        """v = (v + a dt) * damp (a half kick when called with dt/2; damp = 1 normally)."""
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
-                ps.v[i] += ps.a[i] * dt
-                if ti.static(self.continuity):
-                    ps.rho[i] += ps.drho[i] * dt
+                ps.v[i] = (ps.v[i] + ps.a[i] * dt) * damp
 
     @ti.func
     def kick_drift(self, dt):
@@ -43,8 +42,6 @@ class Integrator:
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
                 v = ps.v[i] + ps.a[i] * (0.5 * dt)
-                if ti.static(self.continuity):
-                    ps.rho[i] += ps.drho[i] * (0.5 * dt)
                 x = ps.x[i] + v * dt
                 for a in ti.static(range(self.dim)):
                     lo, hi = self.lower[a], self.upper[a]

@@ -214,6 +214,8 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         offset = np.concatenate([offset, *body_off])
     n = len(kind)
     rho = np.full(n, der.rho0)
+    if scene.fluid.enabled and any(scene.sph.gravity):
+        rho[kind == FLUID] = hydrostatic_density(scene, der, x[kind == FLUID])
     return Layout(
         x=x.astype(np.float64),
         v=np.zeros((n, dim)),
@@ -226,6 +228,29 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         grid_lower=glo,
         grid_upper=ghi,
     )
+
+
+def hydrostatic_density(scene: Scene, der: Derived, x: np.ndarray) -> np.ndarray:
+    """Tait density of the hydrostatic pressure rho0 |g| (top - y) of each fluid block.
+
+    Under gravity the fluid starts in equilibrium (continuity density) instead of
+    collapsing from a uniform density; ``top`` is the block's (or domain's) upper face.
+    """
+    g = np.asarray(scene.sph.gravity, dtype=np.float64)
+    gmag = float(np.linalg.norm(g))
+    up = -g / gmag
+    if scene.fluid.fill_domain:
+        boxes = [(scene.domain.lower, scene.domain.upper)]
+    else:
+        boxes = [(b.lower, b.upper) for b in scene.fluid.blocks]
+    depth = np.zeros(len(x))
+    for lo, hi in boxes:
+        inside = np.all((x >= np.asarray(lo)) & (x <= np.asarray(hi)), axis=1)
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(len(lo), -1).T
+        top = float((corners @ up).max())
+        depth[inside] = top - x[inside] @ up
+    p = der.rho0 * gmag * np.clip(depth, 0.0, None)
+    return der.rho0 * (p / der.p0 + 1.0) ** (1.0 / der.gamma)
 
 
 def memory_estimate(scene: Scene) -> int:

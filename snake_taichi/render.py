@@ -267,25 +267,36 @@ class FrameWriter:
     """Renders frames on the scene's schedule into PNGs and a streamed mp4."""
 
     def __init__(
-        self, sim: Simulation, run_dir: Path, resume: bool = False, start_frame: int = 0
+        self,
+        sim: Simulation,
+        run_dir: Path | None,
+        resume: bool = False,
+        start_frame: int = 0,
+        show: bool = False,
     ) -> None:
         cfg = sim.scene.render
-        self.sim, self.cfg, self.dir = sim, cfg, run_dir
-        lo, hi = sim.layout.grid_lower, sim.layout.grid_upper
-        self.view = View((lo[0], lo[1]), (hi[0], hi[1]), cfg.width, cfg.height)
-        self.window = ti.ui.Window("snake_taichi", (cfg.width, cfg.height), show_window=False)
+        self.cfg, self.dir = cfg, run_dir
+        self.window = ti.ui.Window("snake_taichi", (cfg.width, cfg.height), show_window=show)
         self.canvas = self.window.get_canvas()
-        self.painter = Painter(sim, self.view)
-        self.radius = 0.5 * sim.der.dx * self.view.scale / cfg.height * cfg.particle_scale
+        self.attach(sim)
         self.count = start_frame
         self.next_t = start_frame / cfg.fps
-        self.frames_dir = run_dir / "frames"
-        if cfg.frames:
+        self.frames_dir = run_dir / "frames" if run_dir is not None else None
+        if cfg.frames and self.frames_dir is not None:
             self.frames_dir.mkdir(exist_ok=True)
         self.segment = VIDEO if not resume else f"swim_part{int(time.time())}.mp4"
         self._writer = None
         self.render_s = 0.0
         self.rendered = 0
+
+    def attach(self, sim: Simulation) -> None:
+        """Draw ``sim`` from now on (a new simulation after a reset)."""
+        cfg = sim.scene.render
+        self.sim = sim
+        lo, hi = sim.layout.grid_lower, sim.layout.grid_upper
+        self.view = View((lo[0], lo[1]), (hi[0], hi[1]), cfg.width, cfg.height)
+        self.painter = Painter(sim, self.view)
+        self.radius = 0.5 * sim.der.dx * self.view.scale / cfg.height * cfg.particle_scale
         self._lines = self._wall_lines()
 
     def _wall_lines(self) -> ti.Field | None:
@@ -338,14 +349,18 @@ class FrameWriter:
         gen.send(None)
         return gen
 
-    def render(self) -> np.ndarray:
-        """The current state as an (H, W, 3) float image."""
-        sim = self.sim
+    def draw(self) -> None:
+        """Draw particles and walls on the GGUI canvas (the live window's whole frame)."""
         self.canvas.set_background_color(BACKGROUND)
         self.painter.fill(0)
         self.canvas.circles(self.painter.pos, radius=self.radius, per_vertex_color=self.painter.col)
         if self._lines is not None:
             self.canvas.lines(self._lines, width=0.004, color=WALL_COLOUR)
+
+    def render(self) -> np.ndarray:
+        """The current state as an (H, W, 3) float image."""
+        sim = self.sim
+        self.draw()
         img = to_image(self.window.get_image_buffer_as_numpy())
         if sim.bodies.active:
             self.painter.metaballs()
@@ -367,7 +382,7 @@ class FrameWriter:
             return
         t0 = time.perf_counter()
         img8 = (np.clip(self.render(), 0, 1) * 255).astype(np.uint8)
-        if self.cfg.frames:
+        if self.frames_dir is not None and self.cfg.frames:
             iio.imwrite(self.frames_dir / f"frame_{self.count:06d}.png", img8)
         if self._writer is None:
             self._writer = self._open_video()

@@ -101,12 +101,12 @@ class Simulation:
 
     # ------------------------------------------------------------ stepping
     @ti.func
-    def _forces_stage(self, t):
+    def _forces_stage(self, t, dt):
         """Neighbour grid, density, pressure and forces at the current positions."""
         if ti.static(self.bodies.active):
             self.bodies.place_particles()
         self.grid.rebuild_stage()
-        self.fluid.update_density()
+        self.fluid.update_density(dt)
         self.fluid.update_forces()
         if ti.static(self.bodies.active):
             self.bodies.update_forces(t)
@@ -130,7 +130,10 @@ class Simulation:
                     if not (r == r) or ti.abs(r) > 1e30:
                         finite = False
                     ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
-                    ti.atomic_max(self._stats[S_RHOMAX], r / self.der.rho0)
+                    own = r  # the fluid's own density: kernel-mode metaballs' solid removed
+                    if ti.static(self.fluid.has_kernel_bodies):
+                        own -= self.bodies.kernel_density(i)
+                    ti.atomic_max(self._stats[S_RHOMAX], own / self.der.rho0)
                     ti.atomic_max(self._stats[S_AMAX], a.norm())
                     out = False
                     for d in ti.static(range(self.dim)):
@@ -151,18 +154,18 @@ class Simulation:
 
     @ti.kernel
     def _refresh_kernel(self, t: ti.f32):
-        self._forces_stage(t)
+        self._forces_stage(t, 0.0)
         self._measure_stage()
 
     @ti.kernel
-    def _step_kernel(self, dt: ti.f32, t_new: ti.f32):
+    def _step_kernel(self, dt: ti.f32, t_new: ti.f32, damp: ti.f32):
         """One velocity-Verlet step: kick-drift, forces at t + dt, kick, checks."""
         self.integrator.kick_drift(dt)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
             self.bodies.drift(dt)
-        self._forces_stage(t_new)
-        self.integrator.kick(0.5 * dt)
+        self._forces_stage(t_new, dt)
+        self.integrator.kick(0.5 * dt, damp)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
         self._measure_stage()
@@ -187,7 +190,10 @@ class Simulation:
     def step(self) -> float:
         """Advance one velocity-Verlet step; returns the dt taken."""
         dt = self.next_dt()
-        self._step_kernel(dt, self.t + dt)
+        tm = self.scene.time
+        damping = tm.damping > 0 and self.t < tm.damping_until
+        damp = 1.0 / (1.0 + dt / tm.damping) if damping else 1.0
+        self._step_kernel(dt, self.t + dt, damp)
         self.t += dt
         self.steps += 1
         self.dt = dt

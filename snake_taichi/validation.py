@@ -22,11 +22,17 @@ HYDRO_COLUMNS = ("y", "depth", "p_sph", "p_exact", "count")
 FLOOR_LAYERS = 3.0  # the front is the furthest fluid particle within 3 dx of the floor
 
 
+def read_reference(lines) -> np.ndarray:
+    """A reference CSV: '#' source lines, one header line, then numbers."""
+    rows = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
+    return np.loadtxt(rows[1:], delimiter=",", ndmin=2)
+
+
 def martin_moyce() -> np.ndarray:
     """Martin & Moyce (1952) Table 2, n^2 = 2: columns T, Z."""
     ref = resources.files("snake_taichi") / "data" / "martin_moyce_1952_surge_front.csv"
     with ref.open() as fh:
-        return np.loadtxt(fh, delimiter=",", comments="#", skiprows=1)
+        return read_reference(fh.readlines())
 
 
 def column_width(scene: Scene) -> float:

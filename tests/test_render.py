@@ -33,7 +33,7 @@ def is_snake(rgb: np.ndarray) -> bool:
 
 def test_frame_content(tmp_path) -> None:
     # The snake sits below the centre line, so a flipped image would put it above.
-    scene = preset("sea_snake", bodies__0__head=[3.5, 0.35], render__width=640, render__height=64)
+    scene = preset("sea_snake", bodies__0__head=[3.5, 0.3], render__width=640, render__height=64)
     sim = Simulation(scene)
     fw = FrameWriter(sim, tmp_path)
     first = fw.render()
@@ -84,25 +84,29 @@ def test_run_writes_video_frames_and_plots(tmp_path) -> None:
     )
     frames = sorted((out / "frames").glob("frame_*.png"))
     assert len(frames) == 11  # t = 0, 0.05, ..., 0.5
-    video = iio.imread(out / "swim.mp4", plugin="pyav") if _has_pyav() else None
-    if video is None:
-        import imageio
-
-        reader = imageio.get_reader(out / "swim.mp4", "ffmpeg")
-        video = np.stack(list(reader))
-    assert video.shape[0] == 11 and video.shape[1:3] == (32, 320)
+    count, size = decode(out / "swim.mp4")
+    assert count == 11 and size == (320, 32)
     thrust = iio.imread(out / "thrust.png")
     assert thrust.shape[:2] == (480, 640)
     run = json.loads((out / "run.json").read_text())
     assert run["frames"] == 11 and run["render_ms_per_frame"] > 0
 
 
-def _has_pyav() -> bool:
-    try:
-        import av  # noqa: F401
-    except ImportError:
-        return False
-    return True
+def decode(path, limit: int = 10_000) -> tuple[int, tuple[int, int]]:
+    """Decode a video with imageio-ffmpeg: (frames decoded, (width, height))."""
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    n = 0
+    for frame in gen:
+        assert len(frame) == w * h * 3
+        n += 1
+        if n >= limit:
+            break
+    gen.close()
+    return n, (w, h)
 
 
 def test_sigint_leaves_playable_video_and_data(tmp_path) -> None:
@@ -143,7 +147,5 @@ def test_sigint_leaves_playable_video_and_data(tmp_path) -> None:
     assert (out / "checkpoint.npz").exists()
     rows = (out / "thrust.csv").read_text().splitlines()
     assert len(rows) > 5
-    import imageio
-
-    n = sum(1 for _ in imageio.get_reader(out / "swim.mp4", "ffmpeg"))
+    n, _ = decode(out / "swim.mp4")
     assert n >= 8 and n == run["frames"]

@@ -1,0 +1,1 @@
+"""snake_taichi benchmarks (``python -m bench``)."""

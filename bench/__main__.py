@@ -1,0 +1,332 @@
+"""Benchmark: 2D dam break and HD sea snake at 10k, 100k and 1M fluid particles.
+
+Each case runs in a child process (clean peak memory, and a fresh or a warm Taichi
+offline cache for cold and warm compile times). Timing excludes compilation, syncs
+before each clock read, and reports the median of several blocks of steps.
+
+    python -m bench                 # the full table (minutes to tens of minutes)
+    python -m bench --quick         # a tiny size, seconds (what CI runs)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SIZES = (10_000, 100_000, 1_000_000)
+CASES = ("dam_break", "sea_snake_hd")
+FIELDS = (
+    "case",
+    "n_fluid",
+    "n_total",
+    "threads",
+    "arch",
+    "steps",
+    "ms_per_step",
+    "particle_steps_per_s",
+    "stages_ms",
+    "cold_compile_s",
+    "warm_compile_s",
+    "peak_rss_mb",
+    "bytes_per_particle",
+    "render_ms_per_frame",
+)
+
+
+def scene_for(case: str, n: int, threads: int):
+    """The case's preset, rescaled to about ``n`` fluid particles."""
+    from snake_taichi.config import load_scene
+
+    path = ROOT / "scenes" / f"{case}.toml"
+    if case == "dam_break":
+        dx = 0.05715 * math.sqrt(2.0 / n)  # column a x 2a
+    else:
+        dx = math.sqrt(3.0 * 0.8 / n)  # channel 3 m x 0.8 m
+    return load_scene(path, [f"fluid.spacing={dx!r}", "render.enabled=false"])
+
+
+def child(
+    case: str, n: int, threads: int, arch: str, blocks: int, block_steps: int, render: bool
+) -> dict:
+    """Measure one case in this process (called in a subprocess)."""
+    import resource
+
+    import taichi as ti
+
+    from snake_taichi import backend
+    from snake_taichi.simulation import Simulation
+
+    t0 = time.perf_counter()
+    scene = scene_for(case, n, threads)
+    sim = Simulation(scene, arch=arch, threads=threads)
+    sim.step()
+    ti.sync()
+    compile_s = time.perf_counter() - t0
+    times = []
+    for _ in range(blocks):
+        ti.sync()
+        t = time.perf_counter()
+        for _ in range(block_steps):
+            sim.step()
+        ti.sync()
+        times.append((time.perf_counter() - t) / block_steps)
+        sim.check()
+    times.sort()
+    ms = 1e3 * times[len(times) // 2]
+    stages = stage_breakdown(sim, block_steps)
+    render_ms = render_cost(sim) if render else None
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    base = baseline_rss()
+    backend.reset()
+    return {
+        "case": case,
+        "n_fluid": sim.n_fluid,
+        "n_total": sim.ps.n,
+        "threads": threads,
+        "arch": arch,
+        "steps": blocks * block_steps,
+        "ms_per_step": ms,
+        "particle_steps_per_s": sim.n_fluid / (ms / 1e3),
+        "stages_ms": stages,
+        "compile_s": compile_s,
+        "peak_rss_mb": rss / 2**20,
+        "bytes_per_particle": max(rss - base, 0) / sim.ps.n,
+        "render_ms_per_frame": render_ms,
+    }
+
+
+def baseline_rss() -> int:
+    """Peak RSS of a process that imported taichi and initialised it with no fields."""
+    code = (
+        "import resource, taichi as ti; ti.init(arch=ti.cpu, log_level=ti.ERROR); "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    try:
+        return int(out.stdout.strip().splitlines()[-1]) * 1024
+    except (ValueError, IndexError):
+        return 0
+
+
+def stage_breakdown(sim, steps: int) -> dict[str, float]:
+    """ms per call of each stage of the step, each run as its own kernel."""
+    import taichi as ti
+
+    b = sim.bodies
+
+    @ti.kernel
+    def kick_drift(dt: ti.f32):
+        sim.integrator.kick_drift(dt)
+        if ti.static(b.active):
+            b.kick(0.5 * dt)
+            b.drift(dt)
+
+    @ti.kernel
+    def neighbour_grid():
+        if ti.static(b.active):
+            b.place_particles()
+        sim.grid.rebuild_stage()
+
+    @ti.kernel
+    def density():
+        sim.fluid.update_density(0.0)
+
+    @ti.kernel
+    def forces():
+        sim.fluid.update_forces()
+
+    @ti.kernel
+    def bodies(t: ti.f32):
+        if ti.static(b.active):
+            b.update_forces(t)
+
+    @ti.kernel
+    def kick_checks(dt: ti.f32):
+        sim.integrator.kick(0.5 * dt, 1.0)
+        sim._measure_stage()
+
+    calls = {
+        "kick_drift": lambda: kick_drift(1e-9),
+        "neighbour_grid": neighbour_grid,
+        "density": density,
+        "forces": forces,
+        "bodies": lambda: bodies(sim.t),
+        "kick_checks": lambda: kick_checks(1e-9),
+    }
+    out = {}
+    for name, fn in calls.items():
+        fn()
+        ti.sync()
+        t = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        ti.sync()
+        out[name] = 1e3 * (time.perf_counter() - t) / steps
+    return out
+
+
+def render_cost(sim, frames: int = 10) -> float | None:
+    """ms per 1280x720 frame (draw, readback, composite, PNG, H.264)."""
+    import dataclasses
+
+    from snake_taichi.render import FrameWriter, vulkan_available
+
+    if not vulkan_available():
+        return None
+    scene = sim.scene
+    sim.scene = dataclasses.replace(
+        scene, render=dataclasses.replace(scene.render, width=1280, height=720, fps=1e9)
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        fw = FrameWriter(sim, Path(tmp))
+        fw.maybe_render()
+        fw.render_s, fw.rendered = 0.0, 0
+        for _ in range(frames):
+            fw.next_t = 0.0
+            fw.maybe_render()
+        fw.close()
+        ms = fw.ms_per_frame()
+    sim.scene = scene
+    return ms
+
+
+def run_child(
+    case: str,
+    n: int,
+    threads: int,
+    arch: str,
+    blocks: int,
+    block_steps: int,
+    render: bool,
+    cache: str,
+) -> dict:
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": cache, "PYTHONPATH": str(ROOT)}
+    args = [
+        sys.executable,
+        "-m",
+        "bench",
+        "--child",
+        case,
+        str(n),
+        str(threads),
+        arch,
+        str(blocks),
+        str(block_steps),
+        "1" if render else "0",
+    ]
+    out = subprocess.run(args, capture_output=True, text=True, env=env, cwd=ROOT)
+    if out.returncode != 0:
+        raise RuntimeError(f"{case} n={n}: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def markdown(rows: list[dict]) -> str:
+    head = (
+        "| case | N fluid | threads | Mparticle-steps/s | ms/step | grid | density | forces "
+        "| bodies | other | cold / warm compile s | peak MB | B/particle | render ms |"
+    )
+    lines = [head, "|" + "---|" * 14]
+    for r in rows:
+        s = r["stages_ms"]
+        other = s["kick_drift"] + s["kick_checks"]
+        render = f"{r['render_ms_per_frame']:.1f}" if r["render_ms_per_frame"] else "-"
+        lines.append(
+            f"| {r['case']} | {r['n_fluid']} | {r['threads']} | "
+            f"{r['particle_steps_per_s'] / 1e6:.2f} | {r['ms_per_step']:.2f} | "
+            f"{s['neighbour_grid']:.2f} | {s['density']:.2f} | {s['forces']:.2f} | "
+            f"{s['bodies']:.2f} | {other:.2f} | {r['cold_compile_s']:.1f} / "
+            f"{r['warm_compile_s']:.1f} | {r['peak_rss_mb']:.0f} | "
+            f"{r['bytes_per_particle']:.0f} | {render} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
+    for case in CASES:
+        for threads in sorted({r["threads"] for r in rows}):
+            sel = [r for r in rows if r["case"] == case and r["threads"] == threads]
+            if sel:
+                ax.loglog(
+                    [r["n_fluid"] for r in sel],
+                    [1e9 / r["particle_steps_per_s"] for r in sel],
+                    "o-",
+                    label=f"{case}, {threads} thread(s)",
+                )
+    ax.set_xlabel("fluid particles N")
+    ax.set_ylabel("ns per fluid particle-step")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--child":
+        case, n, threads, arch, blocks, steps, render = argv[1:8]
+        res = child(case, int(n), int(threads), arch, int(blocks), int(steps), render == "1")
+        print(json.dumps(res))
+        return 0
+    p = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--arch", default="cpu")
+    p.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    p.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
+    p.add_argument("--quick", action="store_true", help="one tiny size, few steps (CI)")
+    p.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    args = p.parse_args(argv)
+    if args.quick:
+        args.sizes, args.threads = [2000], [1]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for case in args.cases:
+        for n in args.sizes:
+            blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
+            for threads in args.threads:
+                with tempfile.TemporaryDirectory() as cache:
+                    cold = run_child(case, n, threads, args.arch, 1, 1, False, cache)
+                    res = run_child(
+                        case,
+                        n,
+                        threads,
+                        args.arch,
+                        blocks,
+                        steps,
+                        threads == args.threads[-1],
+                        cache,
+                    )
+                res["cold_compile_s"] = cold["compile_s"]
+                res["warm_compile_s"] = res.pop("compile_s")
+                rows.append(res)
+                print(
+                    f"{case:13s} N={res['n_fluid']:8d} threads={threads}: "
+                    f"{res['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
+                    f"{res['ms_per_step']:8.2f} ms/step, "
+                    f"warm start {res['warm_compile_s']:.1f} s",
+                    flush=True,
+                )
+    (out / "bench.json").write_text(json.dumps({"rows": rows, "fields": FIELDS}, indent=1))
+    (out / "bench.md").write_text(markdown(rows))
+    plot(rows, out / "scaling.png")
+    print(markdown(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""``snake-taichi run SCENE --show``: a live GGUI window with gait sliders, pause and reset."""
+
+import math
+import os
+
+import numpy as np
+
+from .config import ConfigError
+from .render import FrameWriter
+from .schema import Scene
+from .simulation import Simulation
+
+STEPS_PER_FRAME = 4
+
+
+def check_display() -> None:
+    """A live window needs a display; say so in one line (exit 2) when there is none."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError(
+            "--show",
+            "display",
+            "no display found (DISPLAY is unset); run without --show to render offscreen",
+        )
+
+
+def run_interactive(scene: Scene, arch: str) -> int:
+    """Run ``scene`` in a window; sliders act on the running gait of every body."""
+    sim = Simulation(scene, arch=arch)
+    live = FrameWriter(sim, None, show=True)
+    gui = live.window.get_gui()
+    gait = scene.bodies[0].gait if scene.bodies else None
+    amp, freq, lag = (gait.amplitude, gait.frequency, gait.phase_lag) if gait else (0, 0, 0)
+    paused = False
+    while live.window.running:
+        if gait is not None:
+            with gui.sub_window("gait", 0.01, 0.01, 0.32, 0.3):
+                amp = gui.slider_float("amplitude [m]", amp, 0.0, 4 * max(gait.amplitude, 0.01))
+                freq = gui.slider_float("frequency [Hz]", freq, 0.0, 4 * max(gait.frequency, 0.5))
+                lag = gui.slider_float("phase lag [rad]", lag, -math.pi, math.pi)
+                paused = gui.checkbox("pause", paused)
+                if gui.button("reset"):
+                    sim = Simulation(scene, arch=arch)
+                    live.attach(sim)
+            apply_gait(sim, amp, freq, lag)
+        if not paused:
+            for _ in range(STEPS_PER_FRAME):
+                sim.step()
+            sim.check()
+        live.draw()
+        live.window.show()
+    return 0
+
+
+def apply_gait(sim: Simulation, amplitude: float, frequency: float, phase_lag: float) -> None:
+    """Change the gait of every chain of a running simulation."""
+    b = sim.bodies
+    if not b.active:
+        return
+    b.amp.fill(amplitude)
+    b.w.fill(2 * math.pi * frequency)
+    first = b.first.to_numpy()
+    idx = np.arange(b.n) - first
+    b.phase.from_numpy((-idx * phase_lag).astype(np.float32))
