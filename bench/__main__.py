@@ -8,8 +8,6 @@ before each clock read, and reports the median of several blocks of steps.
     python -m bench --quick         # a tiny size, seconds (what CI runs)
 """
 
-from __future__ import annotations
-
 import argparse
 import json
 import math
@@ -41,7 +39,7 @@ FIELDS = (
 )
 
 
-def scene_for(case: str, n: int, threads: int):
+def scene_for(case: str, n: int):
     """The case's preset, rescaled to about ``n`` fluid particles."""
     from snake_taichi.config import load_scene
 
@@ -65,7 +63,7 @@ def child(
     from snake_taichi.simulation import Simulation
 
     t0 = time.perf_counter()
-    scene = scene_for(case, n, threads)
+    scene = scene_for(case, n)
     sim = Simulation(scene, arch=arch, threads=threads)
     sim.step()
     ti.sync()
@@ -84,7 +82,7 @@ def child(
     stages = stage_breakdown(sim, block_steps)
     render_ms = render_cost(sim) if render else None
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    base = baseline_rss()
+    fields = field_bytes(sim)
     backend.reset()
     return {
         "case": case,
@@ -98,22 +96,22 @@ def child(
         "stages_ms": stages,
         "compile_s": compile_s,
         "peak_rss_mb": rss / 2**20,
-        "bytes_per_particle": max(rss - base, 0) / sim.ps.n,
+        "bytes_per_particle": fields / sim.ps.n,
         "render_ms_per_frame": render_ms,
     }
 
 
-def baseline_rss() -> int:
-    """Peak RSS of a process that imported taichi and initialised it with no fields."""
-    code = (
-        "import resource, taichi as ti; ti.init(arch=ti.cpu, log_level=ti.ERROR); "
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    try:
-        return int(out.stdout.strip().splitlines()[-1]) * 1024
-    except (ValueError, IndexError):
-        return 0
+def field_bytes(sim) -> int:
+    """Bytes of every Taichi field the simulation allocated (all 32-bit)."""
+    import taichi as ti
+
+    total = 0
+    for part in (sim.ps, sim.grid, sim.bodies, sim):
+        for value in vars(part).values():
+            if isinstance(value, ti.Field):
+                comps = value.n * value.m if isinstance(value, ti.MatrixField) else 1
+                total += math.prod(value.shape) * comps * 4
+    return total
 
 
 def stage_breakdown(sim, steps: int) -> dict[str, float]:

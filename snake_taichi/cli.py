@@ -94,20 +94,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene, path = _scene_from_args(args)
     preflight(scene, path)
     render = not args.no_render and scene.render.enabled
-    if args.show:
-        from .interactive import check_display
+    if args.show:  # a live window writes no run folder
+        from .interactive import check_display, run_interactive
+        from .render import check_vulkan
 
         check_display()
-    elif render:
+        check_vulkan()
+        return run_interactive(scene, args.arch)
+    if render:
         from .render import check_vulkan
 
         check_vulkan()
     check_writable(args.out)
     run_dir = new_run_dir(scene.scene.name, args.out)
-    if args.show:
-        from .interactive import run_interactive
-
-        return run_interactive(scene, args.arch)
     return _execute(scene, run_dir, args, render, str(path), resume=False)
 
 

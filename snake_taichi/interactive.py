@@ -24,14 +24,17 @@ def check_display() -> None:
 
 
 def run_interactive(scene: Scene, arch: str) -> int:
-    """Run ``scene`` in a window; sliders act on the running gait of every body."""
+    """Run ``scene`` in a window until it is closed or ``run.duration`` is reached.
+
+    Sliders act on the running gait of every body; pause stops time, reset restarts.
+    """
     sim = Simulation(scene, arch=arch)
     live = FrameWriter(sim, None, show=True)
     gui = live.window.get_gui()
     gait = scene.bodies[0].gait if scene.bodies else None
     amp, freq, lag = (gait.amplitude, gait.frequency, gait.phase_lag) if gait else (0, 0, 0)
     paused = False
-    while live.window.running:
+    while live.window.running and sim.t < scene.run.duration:
         if gait is not None:
             with gui.sub_window("gait", 0.01, 0.01, 0.32, 0.3):
                 amp = gui.slider_float("amplitude [m]", amp, 0.0, 4 * max(gait.amplitude, 0.01))
