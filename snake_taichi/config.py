@@ -365,8 +365,3 @@ def dump_scene(scene: Scene) -> str:
     lines: list[str] = ["# Resolved snake_taichi scene: every key, defaults included."]
     _emit(scene, "", lines, "")
     return "\n".join(lines) + "\n"
-
-
-def to_dict(scene: Scene) -> dict:
-    """The scene as a plain nested dict (tuples as lists), for JSON."""
-    return json.loads(json.dumps(dataclasses.asdict(scene)))

@@ -15,7 +15,6 @@ Frames go to ``frames/frame_000000.png`` and, as they arrive, to imageio-ffmpeg
 (libx264, yuv420p, fragmented MP4 so that a run cut short still plays).
 """
 
-import math
 import shutil
 import subprocess
 import time
@@ -439,8 +438,3 @@ def concat_videos(main: Path, part: Path) -> None:
     shutil.move(joined, main)
     listing.unlink()
     part.unlink()
-
-
-def frame_count_hint(duration: float, fps: float) -> int:
-    """Frames a run of ``duration`` writes (frame 0 at t = 0 included)."""
-    return int(math.floor(duration * fps + 1e-9)) + 1

@@ -13,7 +13,7 @@ import math
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +40,6 @@ class RunOptions:
     export_ply: int = 0  # write PLY every K steps (0: off)
     progress: bool | None = None  # None: only on a TTY
     source: str = ""  # the scene file, for run.json
-    stop_after_steps: int = 0  # testing aid: stop (as interrupted) after this many steps
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class _Signals:
@@ -261,8 +259,6 @@ class Runner:
                         bar.update(sim.dt)
                         if self.step_wall > 0:
                             bar.set_postfix_str(f"{self.timed_steps / self.step_wall:.0f} steps/s")
-                    if self.opts.stop_after_steps and sim.steps >= self.opts.stop_after_steps:
-                        sigs.received = signal.SIGINT
                     if sigs.received is not None:
                         status, code = "interrupted", EXIT_SIGNAL[sigs.received]
                         break

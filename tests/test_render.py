@@ -149,3 +149,33 @@ def test_sigint_leaves_playable_video_and_data(tmp_path) -> None:
     assert len(rows) > 5
     n, _ = decode(out / "swim.mp4")
     assert n >= 8 and n == run["frames"]
+
+
+def test_resume_appends_to_the_video(tmp_path) -> None:
+    out = tmp_path / "run"
+    common = ["--set", "render.fps=20", "--set", "render.width=320", "--set", "render.height=32"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    base = [sys.executable, "-m", "snake_taichi"]
+    subprocess.run(
+        [
+            *base,
+            "run",
+            str(SCENES / "sea_snake.toml"),
+            "--duration",
+            "0.3",
+            *common,
+            "--out",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+        env=env,
+    )
+    first, _ = decode(out / "swim.mp4")
+    subprocess.run(
+        [*base, "resume", str(out), "--duration", "0.6"], check=True, capture_output=True, env=env
+    )
+    frames = sorted((out / "frames").glob("frame_*.png"))
+    total, size = decode(out / "swim.mp4")
+    assert first == 7 and len(frames) == 13 and total == 13 and size == (320, 32)
+    assert not list(out.glob("swim_part*.mp4"))

@@ -1,0 +1,103 @@
+"""The run folder: names that scripts rely on, snapshots, PLY, and a missing driver."""
+
+import json
+
+import numpy as np
+from conftest import SCENES
+
+from snake_taichi import render
+from snake_taichi.cli import main
+
+RUN_KEYS = (
+    "scene",
+    "arch",
+    "n_fluid",
+    "n_total",
+    "steps",
+    "sim_time",
+    "wall_s",
+    "particle_steps_per_s",
+    "status",
+)
+SWIM_KEYS = (
+    "mean_force_x",
+    "mean_speed",
+    "displacement",
+    "stride_length",
+    "tail_amplitude",
+    "strouhal",
+    "mean_power",
+    "reynolds",
+)
+
+
+def test_fluid_box_run_folder(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    code = main(
+        [
+            "run",
+            str(SCENES / "fluid_box.toml"),
+            "--duration",
+            "0.1",
+            "--no-render",
+            "--snapshots",
+            "10",
+            "--export-ply",
+            "15",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    run = json.loads((out / "run.json").read_text())
+    for key in RUN_KEYS:
+        assert key in run
+    assert run["status"] == "ok" and run["n_fluid"] == 1000 and run["sim_time"] >= 0.1
+    assert run["particle_steps_per_s"] > 0
+    header = (out / "diagnostics.csv").read_text().splitlines()[0]
+    assert header == "t,dt,kinetic_energy,momentum_x,momentum_y,max_speed,max_density_error"
+    snaps = sorted((out / "snapshots").glob("*.npz"))
+    assert len(snaps) >= run["steps"] // 10 + 1  # every 10 steps and the last
+    with np.load(snaps[-1]) as s:
+        assert s["x"].shape == (1000, 2) and s["v"].shape == (1000, 2)
+        assert s["rho"].shape == s["p"].shape == s["kind"].shape == (1000,)
+        assert s["t"].shape == () and float(s["t"]) >= 0.1
+    ply = sorted((out / "ply").glob("*.ply"))
+    assert len(ply) == run["steps"] // 15
+    lines = ply[0].read_text().splitlines()
+    assert lines[0] == "ply" and "element vertex 1000" in lines
+    assert len(lines) == lines.index("end_header") + 1 + 1000
+    assert (out / "diagnostics.png").stat().st_size > 1000
+
+
+def test_swim_summary_keys(tmp_path) -> None:
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "run",
+                str(SCENES / "sea_snake.toml"),
+                "--duration",
+                "1.2",
+                "--no-render",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    run = json.loads((out / "run.json").read_text())
+    for key in SWIM_KEYS:
+        assert run[key] is not None, key
+    header = (out / "thrust.csv").read_text().splitlines()[0]
+    assert header == "t,fx,fy,com_x,com_y,com_vx,com_vy,power"
+
+
+def test_missing_vulkan_stops_before_simulating(tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(render, "vulkan_available", lambda: False)
+    out = tmp_path / "run"
+    code = main(["run", str(SCENES / "sea_snake.toml"), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "mesa-vulkan-drivers" in err[0] and "--no-render" in err[0]
+    assert not out.exists()
