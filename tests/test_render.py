@@ -54,27 +54,29 @@ def test_frame_content(tmp_path) -> None:
     assert np.abs(first - second).mean() > 1e-3
 
 
-def test_run_writes_video_frames_and_plots(tmp_path) -> None:
-    out = tmp_path / "run"
-    cmd = [
+def small_run(duration: str, out, *extra: str) -> list[str]:
+    """The command for a sea-snake run rendered at 320 x 32 into ``out``."""
+    return [
         sys.executable,
         "-m",
         "snake_taichi",
         "run",
         str(SCENES / "sea_snake.toml"),
         "--duration",
-        "0.5",
-        "--set",
-        "render.fps=20",
+        duration,
         "--set",
         "render.width=320",
         "--set",
         "render.height=32",
-        "--set",
-        "render.plot_size=[640, 480]",
+        *extra,
         "--out",
         str(out),
     ]
+
+
+def test_run_writes_video_frames_and_plots(tmp_path) -> None:
+    out = tmp_path / "run"
+    cmd = small_run("0.5", out, "--set", "render.fps=20", "--set", "render.plot_size=[640, 480]")
     subprocess.run(
         cmd,
         check=True,
@@ -111,21 +113,7 @@ def decode(path, limit: int = 10_000) -> tuple[int, tuple[int, int]]:
 
 def test_sigint_leaves_playable_video_and_data(tmp_path) -> None:
     out = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        "-m",
-        "snake_taichi",
-        "run",
-        str(SCENES / "sea_snake.toml"),
-        "--duration",
-        "60",
-        "--set",
-        "render.width=320",
-        "--set",
-        "render.height=32",
-        "--out",
-        str(out),
-    ]
+    cmd = small_run("60", out)
     proc = subprocess.Popen(
         cmd,
         cwd=tmp_path,
