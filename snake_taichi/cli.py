@@ -63,12 +63,17 @@ def available_memory() -> int:
     return 1 << 62
 
 
-def _scene_from_args(args: argparse.Namespace) -> tuple[Scene, Path]:
-    path = resolve_scene(args.scene)
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The --set assignments, with --duration as run.duration."""
     overrides = list(args.set or [])
     if getattr(args, "duration", None) is not None:
         overrides.append(f"run.duration={args.duration!r}")
-    return load_scene(path, overrides), path
+    return overrides
+
+
+def _scene_from_args(args: argparse.Namespace) -> tuple[Scene, Path]:
+    path = resolve_scene(args.scene)
+    return load_scene(path, _overrides(args)), path
 
 
 def preflight(scene: Scene, source: Path) -> None:
@@ -146,10 +151,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
             f"no {FILENAME} and config.toml here; allowed: "
             "a run folder written by 'snake-taichi run'",
         )
-    overrides = list(args.set or [])
-    if args.duration is not None:
-        overrides.append(f"run.duration={args.duration!r}")
-    scene = load_scene(config, overrides)
+    scene = load_scene(config, _overrides(args))
     render = not args.no_render and scene.render.enabled
     if render:
         from .render import check_vulkan

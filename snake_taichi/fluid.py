@@ -48,6 +48,11 @@ class FluidModel:
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
         self.has_kernel_bodies = False
 
+    @property
+    def solid_in_density(self) -> bool:
+        """Whether rho includes kernel-mode metaballs' solid share (summation density only)."""
+        return self.has_kernel_bodies and not self.continuity
+
     @ti.func
     def g_vec(self):
         return ti.Vector(self.gravity, dt=ti.f32)
@@ -106,7 +111,7 @@ class FluidModel:
                 if ti.static(not self.continuity):
                     rho = 0.0
                     self.grid.for_each_neighbour(i, self._sum_task, rho)
-                    if ti.static(self.has_kernel_bodies):
+                    if ti.static(self.solid_in_density):
                         rho += self.bodies.kernel_density(i)
                     ps.rho[i] = rho
                 ps.p[i] = self.pressure(ps.rho[i])

@@ -131,7 +131,7 @@ class Simulation:
                         finite = False
                     ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
                     own = r  # the fluid's own density: kernel-mode metaballs' solid removed
-                    if ti.static(self.fluid.has_kernel_bodies):
+                    if ti.static(self.fluid.solid_in_density):
                         own -= self.bodies.kernel_density(i)
                     ti.atomic_max(self._stats[S_RHOMAX], own / self.der.rho0)
                     ti.atomic_max(self._stats[S_AMAX], a.norm())
