@@ -4,9 +4,15 @@ Steps (all on ``ti.cpu`` too): count particles per cell with atomics, an exclusi
 prefix sum written by hand (Taichi's ``PrefixSumExecutor`` is GPU-only), a scatter
 into cell order, a stable insertion sort by ``pid`` inside each cell (so that the
 order, and every floating-point sum over neighbours, is deterministic), and a
-reorder of the particle fields. Each cell's ``start`` and ``count`` are stored
-explicitly. Cells are at least one kernel support wide, so a particle's neighbours
-lie in the 3^d cells around its own; periodic axes wrap with a shift vector.
+reorder of the particle fields.
+
+Cells are half a kernel support wide along axis 0 and one support along the others
+(h x 2h for support 2h), numbered with axis 0 fastest. The cells a particle's
+neighbours can sit in are then rows of 5 consecutive cells along axis 0, and each row
+is one contiguous range of sorted particles: 3 ranges in 2D, 9 in 3D. Narrow cells
+scan 5/6 of the area that square cells would (30 h^2 instead of 36 h^2 in 2D), and
+walking whole rows removes the per-cell loop overhead. Periodic axes wrap with a
+shift vector (a row that wraps along axis 0 splits into up to three ranges).
 """
 
 import math
@@ -16,6 +22,7 @@ import taichi as ti
 from .particles import Particles
 
 SCAN_BLOCK = 1024  # cells per block of the two-level prefix sum
+ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells are support/2)
 
 
 @ti.data_oriented
@@ -32,14 +39,17 @@ class Grid:
     ) -> None:
         dim = particles.dim
         self.ps, self.dim = particles, dim
-        self.shape = tuple(max(1, int((upper[a] - lower[a]) / support)) for a in range(dim))
+        width = [support / ROW_REACH] + [support] * (dim - 1)
+        self.shape = tuple(max(1, int((upper[a] - lower[a]) / width[a])) for a in range(dim))
         for a in range(dim):
-            if periodic[a] and self.shape[a] < 3:
+            if periodic[a] and (upper[a] - lower[a]) < 3 * support:
                 raise ValueError(f"periodic axis {a} must be at least 3 kernel supports long")
         self.lower = tuple(float(v) for v in lower)
         self.length = tuple(float(upper[a] - lower[a]) for a in range(dim))
         self.size = tuple(self.length[a] / self.shape[a] for a in range(dim))
         self.periodic = tuple(bool(p) for p in periodic)
+        self.parts = 3 if self.periodic[0] else 1  # stretches per stencil row (row_range)
+        self.n_rows = 3 ** (dim - 1) * self.parts
         self.support2 = float(support) ** 2
         self.n_cells = math.prod(self.shape)
         self.n_blocks = (self.n_cells + SCAN_BLOCK - 1) // SCAN_BLOCK
@@ -122,32 +132,64 @@ class Grid:
         self.rebuild_stage()
 
     @ti.func
+    def row_range(self, ci, s):
+        """Sorted-index range [j0, j1) and periodic shift of stencil row ``s`` around cell ci.
+
+        Rows are numbered 0 .. ``n_rows`` - 1. Each spans cells ci[0] +- ROW_REACH along
+        axis 0 and offsets axes 1..d-1 by -1, 0 or +1. On a periodic axis 0 each row comes
+        in three parts: the in-grid stretch and the stretches that wrap past the low and
+        the high end (empty unless the row crosses that end).
+        """
+        part = s % self.parts
+        code = s // self.parts
+        cj = ci
+        shift = ti.Vector.zero(ti.f32, self.dim)
+        ok = True
+        for a in ti.static(range(1, self.dim)):
+            cj[a] = ci[a] + code % 3 - 1
+            code //= 3
+            if ti.static(self.periodic[a]):
+                if cj[a] < 0:
+                    cj[a] += self.shape[a]
+                    shift[a] = -self.length[a]
+                elif cj[a] >= self.shape[a]:
+                    cj[a] -= self.shape[a]
+                    shift[a] = self.length[a]
+            elif cj[a] < 0 or cj[a] >= self.shape[a]:
+                ok = False
+        lo, hi = ci[0] - ROW_REACH, ci[0] + ROW_REACH
+        n0 = self.shape[0]
+        if part == 0:
+            lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
+        elif part == 1:
+            lo, hi = lo + n0, n0 - 1
+            shift[0] = -self.length[0]
+        else:
+            lo, hi = 0, hi - n0
+            shift[0] = self.length[0]
+        j0, j1 = 0, 0
+        if ok and lo <= hi:
+            cj[0] = lo
+            j0 = self.start[self.flat(cj)]
+            cj[0] = hi
+            c = self.flat(cj)
+            j1 = self.start[c] + self.count[c]
+        return j0, j1, shift
+
+    @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
         """Call ``task(i, j, rij, r, acc)`` for every j within the support of i (i included).
 
-        ``rij = x_i - x_j`` uses the nearest periodic image.
+        ``rij = x_i - x_j`` uses the nearest periodic image. The stencil is walked as
+        contiguous row ranges of the sorted particles (:meth:`row_range`).
         """
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
-        for off in ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim))):  # not unrolled: compile time
-            cj = ci + off
-            shift = ti.Vector.zero(ti.f32, self.dim)
-            ok = True
-            for a in ti.static(range(self.dim)):
-                if ti.static(self.periodic[a]):
-                    if cj[a] < 0:
-                        cj[a] += self.shape[a]
-                        shift[a] = -self.length[a]
-                    elif cj[a] >= self.shape[a]:
-                        cj[a] -= self.shape[a]
-                        shift[a] = self.length[a]
-                elif cj[a] < 0 or cj[a] >= self.shape[a]:
-                    ok = False
-            if ok:
-                c = self.flat(cj)
-                for j in range(self.start[c], self.start[c] + self.count[c]):
-                    rij = xi - ps.x[j] - shift
-                    r2 = rij.norm_sqr()
-                    if r2 < self.support2:
-                        task(i, j, rij, ti.sqrt(r2), acc)
+        for s in range(self.n_rows):
+            j0, j1, shift = self.row_range(ci, s)
+            for j in range(j0, j1):
+                rij = xi - ps.x[j] - shift
+                r2 = rij.norm_sqr()
+                if r2 < self.support2:
+                    task(i, j, rij, ti.sqrt(r2), acc)

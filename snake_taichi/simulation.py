@@ -25,6 +25,7 @@ from .schema import WALL_NAMES, Scene
 # indices into the per-step statistics
 S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT, S_STRETCH, S_RHOMAX = range(7)
 N_STATS = 7
+STATS_BLOCK = 1024  # particles per block of the health-number reduction
 
 
 class SimulationError(RuntimeError):
@@ -113,40 +114,52 @@ class Simulation:
 
     @ti.func
     def _measure_stage(self):
-        """Per-step health numbers into ``_stats`` (max speed, accel, density error...)."""
+        """Per-step health numbers into ``_stats`` (max speed, accel, density error...).
+
+        Reduced per block of STATS_BLOCK particles in registers, then one atomic per
+        block and statistic (per-particle atomics on 7 shared words contend across threads).
+        """
         ps = self.ps
         for k in ti.static(range(N_STATS)):
             self._stats[k] = 0.0
-        for i in range(ps.n):
-            if ps.kind[i] != WALL:
-                v, a = ps.v[i], ps.a[i]
-                finite = True
-                for d in ti.static(range(self.dim)):
-                    xd, vd = ps.x[i][d], v[d]
-                    if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
-                        finite = False
-                if ps.kind[i] == FLUID:
-                    r = ps.rho[i]
-                    if not (r == r) or ti.abs(r) > 1e30:
-                        finite = False
-                    ti.atomic_max(self._stats[S_DENS], ti.abs(r / self.der.rho0 - 1.0))
-                    own = r  # the fluid's own density: kernel-mode metaballs' solid removed
-                    if ti.static(self.fluid.solid_in_density):
-                        own -= self.bodies.kernel_density(i)
-                    ti.atomic_max(self._stats[S_RHOMAX], own / self.der.rho0)
-                    ti.atomic_max(self._stats[S_AMAX], a.norm())
-                    out = False
+        for blk in range((ps.n + STATS_BLOCK - 1) // STATS_BLOCK):
+            vmax, amax, dens, rhomax, bad, out = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            for i in range(blk * STATS_BLOCK, ti.min((blk + 1) * STATS_BLOCK, ps.n)):
+                if ps.kind[i] != WALL:
+                    v, a = ps.v[i], ps.a[i]
+                    finite = True
                     for d in ti.static(range(self.dim)):
-                        if ti.static(self.modes[2 * d] != "periodic"):
-                            lo = self.lower[d] - self.escape_tol
-                            hi = self.upper[d] + self.escape_tol
-                            if ps.x[i][d] < lo or ps.x[i][d] > hi:
-                                out = True
-                    if out:
-                        ti.atomic_add(self._stats[S_OUT], 1.0)
-                if not finite:
-                    ti.atomic_add(self._stats[S_BAD], 1.0)
-                ti.atomic_max(self._stats[S_VMAX], v.norm())
+                        xd, vd = ps.x[i][d], v[d]
+                        if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
+                            finite = False
+                    if ps.kind[i] == FLUID:
+                        r = ps.rho[i]
+                        if not (r == r) or ti.abs(r) > 1e30:
+                            finite = False
+                        dens = ti.max(dens, ti.abs(r / self.der.rho0 - 1.0))
+                        own = r  # the fluid's own density: kernel-mode metaballs' solid removed
+                        if ti.static(self.fluid.solid_in_density):
+                            own -= self.bodies.kernel_density(i)
+                        rhomax = ti.max(rhomax, own / self.der.rho0)
+                        amax = ti.max(amax, a.norm())
+                        escaped = False
+                        for d in ti.static(range(self.dim)):
+                            if ti.static(self.modes[2 * d] != "periodic"):
+                                lo = self.lower[d] - self.escape_tol
+                                hi = self.upper[d] + self.escape_tol
+                                if ps.x[i][d] < lo or ps.x[i][d] > hi:
+                                    escaped = True
+                        if escaped:
+                            out += 1.0
+                    if not finite:
+                        bad += 1.0
+                    vmax = ti.max(vmax, v.norm())
+            ti.atomic_max(self._stats[S_VMAX], vmax)
+            ti.atomic_max(self._stats[S_AMAX], amax)
+            ti.atomic_max(self._stats[S_DENS], dens)
+            ti.atomic_max(self._stats[S_RHOMAX], rhomax)
+            ti.atomic_add(self._stats[S_BAD], bad)
+            ti.atomic_add(self._stats[S_OUT], out)
         if ti.static(self.bodies.active):
             self._stretch[None] = 0.0
             self.bodies.max_stretch(self._stretch)
