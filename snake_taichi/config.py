@@ -286,6 +286,14 @@ def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
             _fail(source, f"{key}.{name}", f"allowed: {dim} numbers (the domain's dimension)")
     if math.hypot(*body.direction) == 0.0:
         _fail(source, f"{key}.direction", "got a zero vector; allowed: any nonzero vector")
+    if body.coupling == "kernel" and scene.sph.density == "continuity":
+        # the kernel-mode solid share enters rho only through the summation (fluid.py)
+        _fail(
+            source,
+            f"{key}.coupling",
+            'got "kernel" with sph.density = "continuity"; allowed: "boundary", or '
+            '"kernel" with sph.density = "summation"',
+        )
     radii = body_radii(body)
     for j in range(body.count - 1):
         if body.spacing < radii[j] + radii[j + 1]:

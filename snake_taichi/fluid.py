@@ -115,6 +115,7 @@ class FluidModel:
                         rho += self.bodies.kernel_density(i)
                     ps.rho[i] = rho
                 ps.p[i] = self.pressure(ps.rho[i])
+                ps.pr[i] = ps.p[i] / (ps.rho[i] * ps.rho[i])
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -128,6 +129,7 @@ class FluidModel:
                     p = ti.max(p, 0.0)
                 ps.p[i] = p
                 ps.rho[i] = self.density_of(p)
+                ps.pr[i] = p / (ps.rho[i] * ps.rho[i])
                 ps.vw[i] = vw
 
     # ------------------------------------------------------------ forces
@@ -141,16 +143,13 @@ class FluidModel:
             rho_i, p_i = ps.rho[i], ps.p[i]
             kj = ps.kind[j]
             rho_j, vj = ps.rho[j], ps.v[j]
-            pterm = p_i / (rho_i * rho_i)
+            pterm = ps.pr[i] + ps.pr[j]  # p_i / rho_i^2 + p_j / rho_j^2
             viscous = True
-            if kj == FLUID:
-                pterm += ps.p[j] / (rho_j * rho_j)
-            elif kj == WALL:
-                pterm += ps.p[j] / (rho_j * rho_j)
+            if kj == WALL:
                 vj = ps.vw[j]
                 if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
                     viscous = False
-            else:  # BODY: P_b = P_i, rho_b = rho_i mirrored onto the boundary (Akinci 2012);
+            elif kj == BODY:  # P_b = P_i, rho_b = rho_i mirrored onto the boundary (Akinci 2012);
                 # a boundary pushes, never pulls: tension is not mirrored
                 rho_j = rho_i
                 pterm = 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i)
@@ -159,15 +158,15 @@ class FluidModel:
             if viscous:
                 vij = ps.v[i] - vj
                 vr = vij.dot(rij)
-                r2e = r * r + self.eta2
+                inv_r2e = 1.0 / (r * r + self.eta2)
                 if ti.static(self.alpha > 0.0):
                     if vr < 0.0:
-                        mu = self.h * vr / r2e
+                        mu = self.h * vr * inv_r2e
                         pi_ij = -self.alpha * self.c0 * mu / (0.5 * (rho_i + rho_j))
                         res += -mj * pi_ij * gw
                 if ti.static(self.nu > 0.0):
                     coef = self.nu * (rho_i + rho_j) / (rho_i * rho_j)
-                    res += mj * coef * rij.dot(gw) / r2e * vij
+                    res += mj * coef * rij.dot(gw) * inv_r2e * vij
         return res
 
     @ti.func

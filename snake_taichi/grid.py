@@ -48,8 +48,7 @@ class Grid:
         self.length = tuple(float(upper[a] - lower[a]) for a in range(dim))
         self.size = tuple(self.length[a] / self.shape[a] for a in range(dim))
         self.periodic = tuple(bool(p) for p in periodic)
-        self.parts = 3 if self.periodic[0] else 1  # stretches per stencil row (row_range)
-        self.n_rows = 3 ** (dim - 1) * self.parts
+        self.n_rows = 3 ** (dim - 1)  # stencil rows (row_range)
         self.support2 = float(support) ** 2
         self.n_cells = math.prod(self.shape)
         self.n_blocks = (self.n_cells + SCAN_BLOCK - 1) // SCAN_BLOCK
@@ -132,16 +131,15 @@ class Grid:
         self.rebuild_stage()
 
     @ti.func
-    def row_range(self, ci, s):
+    def row_range(self, ci, s, part):
         """Sorted-index range [j0, j1) and periodic shift of stencil row ``s`` around cell ci.
 
         Rows are numbered 0 .. ``n_rows`` - 1. Each spans cells ci[0] +- ROW_REACH along
-        axis 0 and offsets axes 1..d-1 by -1, 0 or +1. On a periodic axis 0 each row comes
-        in three parts: the in-grid stretch and the stretches that wrap past the low and
-        the high end (empty unless the row crosses that end).
+        axis 0 and offsets axes 1..d-1 by -1, 0 or +1. ``part`` 0 is the row's in-grid
+        stretch; on a periodic axis 0, parts 1 and 2 are the stretches that wrap past the
+        low and the high end (empty unless the row crosses that end).
         """
-        part = s % self.parts
-        code = s // self.parts
+        code = s
         cj = ci
         shift = ti.Vector.zero(ti.f32, self.dim)
         ok = True
@@ -186,10 +184,15 @@ class Grid:
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
+        parts = 1
+        if ti.static(self.periodic[0]):
+            if ci[0] < ROW_REACH or ci[0] >= self.shape[0] - ROW_REACH:
+                parts = 3  # the rows wrap around axis 0
         for s in range(self.n_rows):
-            j0, j1, shift = self.row_range(ci, s)
-            for j in range(j0, j1):
-                rij = xi - ps.x[j] - shift
-                r2 = rij.norm_sqr()
-                if r2 < self.support2:
-                    task(i, j, rij, ti.sqrt(r2), acc)
+            for part in range(parts):
+                j0, j1, shift = self.row_range(ci, s, part)
+                for j in range(j0, j1):
+                    rij = xi - ps.x[j] - shift
+                    r2 = rij.norm_sqr()
+                    if r2 < self.support2:
+                        task(i, j, rij, ti.sqrt(r2), acc)

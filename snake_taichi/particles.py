@@ -31,6 +31,7 @@ class Particles:
         self.a = ti.Vector.field(dim, ti.f32, n)  # acceleration, m/s^2
         self.drho = ti.field(ti.f32, n)  # density rate (continuity), kg/m^dim/s
         self.p = ti.field(ti.f32, n)  # pressure, Pa
+        self.pr = ti.field(ti.f32, n)  # p / rho^2, the pressure force's per-particle term
         self.vw = ti.Vector.field(dim, ti.f32, n)  # wall velocity seen by viscosity, m/s
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
@@ -59,6 +60,7 @@ class Particles:
         self.a.fill(0.0)
         self.drho.fill(0.0)
         self.p.fill(0.0)
+        self.pr.fill(0.0)
         self.vw.fill(0.0)
         self.fb.fill(0.0)
 

@@ -138,6 +138,23 @@ class Painter:
         self.snake = ti.Vector.field(4, ti.f32, (view.width, view.height))  # RGBA, y up
         self.hidden = (-10.0, -10.0)  # off-canvas spot for particles not drawn
 
+    @ti.kernel
+    def compose(
+        self,
+        buf: ti.types.ndarray(dtype=ti.f32, ndim=3),
+        out: ti.types.ndarray(dtype=ti.u8, ndim=3),
+        with_snake: ti.i32,
+    ):
+        """GGUI's (W, H, 4) y-up float buffer, with the snake over it, into (H, W, 3) uint8."""
+        for px, py in ti.ndrange(self.W, self.H):
+            rgb = ti.Vector([buf[px, py, 0], buf[px, py, 1], buf[px, py, 2]])
+            if with_snake:
+                s = self.snake[px, py]
+                rgb = rgb * (1.0 - s[3]) + ti.Vector([s[0], s[1], s[2]]) * s[3]
+            for c in ti.static(range(3)):
+                level = ti.math.clamp(rgb[c], 0.0, 1.0) * 255.0
+                out[self.H - 1 - py, px, c] = ti.cast(level, ti.u8)
+
     @ti.func
     def _vorticity_task(self, i, j, rij, r, acc: ti.template()):
         ps = self.ps
@@ -237,7 +254,7 @@ _BITMAPS = {c: np.array([[b == "1" for b in row] for row in g.split()]) for c, g
 
 
 def stamp_text(img: np.ndarray, text: str, x: int, y: int, scale: int = 2) -> None:
-    """Draw ``text`` in white with a dark outline on an (H, W, 3) float image, in place."""
+    """Draw ``text`` in white with a dark outline on an (H, W, 3) uint8 image, in place."""
     cols = []
     for ch in text:
         cols.append(_BITMAPS.get(ch, _BITMAPS[" "]))
@@ -253,13 +270,8 @@ def stamp_text(img: np.ndarray, text: str, x: int, y: int, scale: int = 2) -> No
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             halo |= np.roll(np.roll(mask, dy, axis=0), dx, axis=1)
-    region[halo] *= 0.3
-    region[mask] = 1.0
-
-
-def to_image(buffer: np.ndarray) -> np.ndarray:
-    """GGUI's (W, H, 4) y-up buffer as an (H, W, 3) image with row 0 at the top."""
-    return np.ascontiguousarray(buffer.transpose(1, 0, 2)[::-1, :, :3])
+    region[halo] = (region[halo] * 0.3).astype(img.dtype)
+    region[mask] = 255
 
 
 class FrameWriter:
@@ -357,15 +369,14 @@ class FrameWriter:
             self.canvas.lines(self._lines, width=0.004, color=WALL_COLOUR)
 
     def render(self) -> np.ndarray:
-        """The current state as an (H, W, 3) float image."""
+        """The current state as an (H, W, 3) uint8 image, row 0 at the top."""
         sim = self.sim
         self.draw()
-        img = to_image(self.window.get_image_buffer_as_numpy())
+        buf = self.window.get_image_buffer_as_numpy()  # (W, H, 4) float, y up
         if sim.bodies.active:
             self.painter.metaballs()
-            snake = self.painter.snake.to_numpy().transpose(1, 0, 2)[::-1]
-            a = snake[:, :, 3:4]
-            img = img * (1 - a) + snake[:, :, :3] * a
+        img = np.empty((self.cfg.height, self.cfg.width, 3), dtype=np.uint8)
+        self.painter.compose(buf, img, int(sim.bodies.active))
         text = f"t = {sim.t:.2f} s"
         if sim.bodies.active:
             mb = sim.metaballs()
@@ -380,9 +391,10 @@ class FrameWriter:
         if self.sim.t + 1e-12 < self.next_t:
             return
         t0 = time.perf_counter()
-        img8 = (np.clip(self.render(), 0, 1) * 255).astype(np.uint8)
+        img8 = self.render()
         if self.frames_dir is not None and self.cfg.frames:
-            iio.imwrite(self.frames_dir / f"frame_{self.count:06d}.png", img8)
+            # zlib level 1: 3x faster than the default 6, files ~25% larger
+            iio.imwrite(self.frames_dir / f"frame_{self.count:06d}.png", img8, compress_level=1)
         if self._writer is None:
             self._writer = self._open_video()
         self._writer.send(img8)

@@ -82,6 +82,14 @@ def test_bad_body_input(capsys, tmp_path, override, fragments) -> None:
     assert_one_line(err, *fragments)
 
 
+def test_kernel_coupling_needs_summation_density(capsys, tmp_path) -> None:
+    # kernel-mode metaballs add their solid share to rho only in the summation density
+    args = ["run", str(SEA_SNAKE), "--no-render", "--set", "bodies.0.coupling=kernel"]
+    code, err = run_cli(capsys, tmp_path, [*args, "--set", "sph.density=continuity"])
+    assert code == 2
+    assert_one_line(err, "bodies.0.coupling", "summation")
+
+
 def test_malformed_toml(capsys, tmp_path) -> None:
     path = write(tmp_path, "[fluid]\nspacing = = 0.1\n")
     code, err = run_cli(capsys, tmp_path, ["run", str(path), "--no-render"])

@@ -36,9 +36,9 @@ def test_frame_content(tmp_path) -> None:
     scene = preset("sea_snake", bodies__0__head=[3.5, 0.3], render__width=640, render__height=64)
     sim = Simulation(scene)
     fw = FrameWriter(sim, tmp_path)
-    first = fw.render()
+    first = fw.render() / 255.0
     sim.advance(0.25)
-    second = fw.render()
+    second = fw.render() / 255.0
     mb = sim.metaballs()
     for x, y in mb["X"]:
         r, c = pixel_of(fw.view, x, y)
