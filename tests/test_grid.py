@@ -99,12 +99,12 @@ def test_periodic_grid_matches_brute_force(periodic) -> None:
 
 
 def test_shortest_periodic_axis_counts_each_neighbour_once() -> None:
-    # 3 supports along x: the 5-cell rows wrap at both ends of a 6-cell axis, and a
+    # 3.1 supports along x: the 5-cell rows wrap at both ends of a 6-cell axis, and a
     # pair must still be found once, through its nearest image only
     rng = np.random.default_rng(7)
-    x = rng.uniform(0, 1, size=(300, 2)) * [0.3, 0.4]
-    got = grid_result(x, (0.0, 0.0), (0.3, 0.4), 0.1, (True, False))
-    want = brute_force(x.astype(np.float32).astype(np.float64), 0.1, np.array([0.3, np.inf]))
+    x = rng.uniform(0, 1, size=(300, 2)) * [0.31, 0.4]
+    got = grid_result(x, (0.0, 0.0), (0.31, 0.4), 0.1, (True, False))
+    want = brute_force(x.astype(np.float32).astype(np.float64), 0.1, np.array([0.31, np.inf]))
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(g, w)
 
