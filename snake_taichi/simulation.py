@@ -165,19 +165,26 @@ class Simulation:
             self.bodies.max_stretch(self._stretch)
             self._stats[S_STRETCH] = self._stretch[None]
 
+    # The step is three kernels rather than one fused kernel: the forces kernel is
+    # shared with _refresh, so Taichi's Python frontend (which runs even on an offline
+    # cache hit, to compute the cache key) transforms the force code once, not twice.
+    # That saves ~1.8 s of warm start; the two extra launches cost microseconds.
     @ti.kernel
-    def _refresh_kernel(self, t: ti.f32):
-        self._forces_stage(t, 0.0)
-        self._measure_stage()
-
-    @ti.kernel
-    def _step_kernel(self, dt: ti.f32, t_new: ti.f32, damp: ti.f32):
-        """One velocity-Verlet step: kick-drift, forces at t + dt, kick, checks."""
+    def _drift_kernel(self, dt: ti.f32):
+        """Velocity Verlet, steps 1-2: half kick and drift (fluid and metaballs)."""
         self.integrator.kick_drift(dt)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
             self.bodies.drift(dt)
-        self._forces_stage(t_new, dt)
+
+    @ti.kernel
+    def _forces_kernel(self, t: ti.f32, dt: ti.f32):
+        """Step 3: forces at the new positions (density drifted by dt)."""
+        self._forces_stage(t, dt)
+
+    @ti.kernel
+    def _finish_kernel(self, dt: ti.f32, damp: ti.f32):
+        """Step 4: half kick (none for dt = 0), then the health numbers."""
         self.integrator.kick(0.5 * dt, damp)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
@@ -185,7 +192,8 @@ class Simulation:
 
     def _refresh(self, t: float) -> None:
         """Recompute forces (and stats) at the current positions, e.g. after editing state."""
-        self._refresh_kernel(t)
+        self._forces_kernel(t, 0.0)
+        self._finish_kernel(0.0, 1.0)
         self.stats = self._read_stats()
 
     def next_dt(self) -> float:
@@ -206,7 +214,9 @@ class Simulation:
         tm = self.scene.time
         damping = tm.damping > 0 and self.t < tm.damping_until
         damp = 1.0 / (1.0 + dt / tm.damping) if damping else 1.0
-        self._step_kernel(dt, self.t + dt, damp)
+        self._drift_kernel(dt)
+        self._forces_kernel(self.t + dt, dt)
+        self._finish_kernel(dt, damp)
         self.t += dt
         self.steps += 1
         self.dt = dt
