@@ -195,11 +195,14 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
     offset = np.zeros((n_fw, dim))
     ball = 0
     body_x, body_kind, body_mass, body_owner, body_off = [], [], [], [], []
+    rings: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # per radius: offsets, volumes
     for ch in chains:
         for c, r in zip(ch.centres, ch.radii, strict=True):
             if ch.body.coupling == "boundary" and scene.fluid.enabled:
-                off = ring_offsets(float(r), BOUNDARY_SPACING * dx, der.support)
-                vol = akinci_volumes(off, scene.sph.kernel, der.h)
+                if float(r) not in rings:
+                    ring = ring_offsets(float(r), BOUNDARY_SPACING * dx, der.support)
+                    rings[float(r)] = ring, akinci_volumes(ring, scene.sph.kernel, der.h)
+                off, vol = rings[float(r)]
                 body_x.append(c[None, :] + off)
                 body_off.append(off)
                 body_mass.append(der.rho0 * vol)
