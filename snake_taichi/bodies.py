@@ -20,7 +20,7 @@ import taichi as ti
 
 from .derived import SPRING_DT, Derived, spring_constants
 from .kernels import Kernel
-from .layout import Chain, Layout
+from .layout import Chain, Layout, gait_amplitudes
 from .particles import BODY, FLUID, Particles
 from .schema import WALL_NAMES, Scene
 
@@ -134,10 +134,11 @@ class Bodies:
             omega_max = max(omega_max, math.sqrt(2 * CONTACT_FACTOR * ks / ch.mass))
             t = ch.tangent
             nfix = np.array([-t[1], t[0]])
+            amps = gait_amplitudes(b)
             for i in range(nb):
                 k = k0 + i
                 theta = -i * g.phase_lag
-                v0 = g.amplitude * w * math.cos(theta) if g.start == "velocity" else 0.0
+                v0 = amps[i] * w * math.cos(theta) if g.start == "velocity" else 0.0
                 idx = np.nonzero(owner == k)[0]
                 cols["X"].append(ch.centres[i])
                 cols["V"].append(v0 * nfix)
@@ -145,7 +146,7 @@ class Bodies:
                 cols["I"].append(0.5 * ch.mass * ch.radii[i] ** 2)
                 cols["R"].append(ch.radii[i])
                 cols["phase"].append(theta)
-                cols["amp"].append(g.amplitude)
+                cols["amp"].append(amps[i])
                 cols["w"].append(w)
                 ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
                 cols["ramp"].append(ramp)

@@ -102,11 +102,22 @@ def estimate_counts(scene: Scene) -> dict[str, int]:
     return {"fluid": int(n_fluid), "wall": int(n_wall), "body": int(n_body)}
 
 
+def gait_amplitudes(body: Body) -> np.ndarray:
+    """A_i per metaball, head first: A (r + (1 - r) i / (n - 1)), r = gait.head_amplitude.
+
+    r = 1 is the paper's uniform amplitude; r < 1 grows the wave towards the tail, as
+    in anguilliform swimmers (small head motion, largest at the tail).
+    """
+    g = body.gait
+    frac = np.arange(body.count) / max(body.count - 1, 1)
+    return g.amplitude * (g.head_amplitude + (1.0 - g.head_amplitude) * frac)
+
+
 def chain_centres(body: Body) -> np.ndarray:
     """Initial metaball centres, head first.
 
     On the rest line behind the head; with ``gait.start = "velocity"`` each metaball
-    starts on the wave, displaced by A sin(theta_i) along the normal, so that it
+    starts on the wave, displaced by A_i sin(theta_i) along the normal, so that it
     oscillates about the rest line. Links keep their rest length L0 either way.
     """
     t = np.asarray(body.direction, dtype=np.float64)
@@ -115,7 +126,7 @@ def chain_centres(body: Body) -> np.ndarray:
     g = body.gait
     lateral = np.zeros(body.count)
     if g.start == "velocity":
-        lateral = g.amplitude * np.sin(-np.arange(body.count) * g.phase_lag)
+        lateral = gait_amplitudes(body) * np.sin(-np.arange(body.count) * g.phase_lag)
     along = np.zeros(body.count)
     for i in range(1, body.count):
         dy = lateral[i] - lateral[i - 1]

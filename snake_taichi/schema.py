@@ -105,7 +105,10 @@ class Time:
 class Gait:
     """The paper's harmonic transverse force F_i = -A m w^2 sin(w t + theta_i)."""
 
-    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A")
+    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A (at the tail)")
+    head_amplitude: float = spec(
+        1.0, ge=0.0, doc="A at the head as a fraction of A; linear from head to tail"
+    )
     frequency: float = spec(1.0, unit="Hz", ge=0.0, doc="f; omega = 2 pi f")
     phase_lag: float = spec(0.5235987755982988, unit="rad", doc="theta_i = -i * phase_lag")
     direction: str = spec("fixed", choices=("fixed", "normal"), doc="transverse direction")

@@ -49,6 +49,29 @@ def test_vacuum_gait_is_the_papers_oscillation() -> None:
         assert d == pytest.approx(-lag, abs=0.02)
 
 
+def test_vacuum_gait_envelope_grows_towards_the_tail() -> None:
+    # head_amplitude = r: A_i = A (r + (1 - r) i / (n - 1)); in vacuum each metaball
+    # follows its own A_i (the springs couple the lateral motion only at second
+    # order, (A / spacing)^2 ~ 3%)
+    scene = preset("metaballs_vacuum", bodies__0__gait__head_amplitude=0.25)
+    body = scene.bodies[0]
+    f, amp, n = body.gait.frequency, body.gait.amplitude, body.count
+    sim = Simulation(scene)
+    ts, ys = [], []
+    while sim.t < 2.0 / f:
+        sim.step()
+        sim.check()
+        ts.append(sim.t)
+        ys.append(sim.metaballs()["X"][:, 1])
+    t, y = np.asarray(ts), np.asarray(ys)
+    w = 2 * math.pi * f
+    basis = np.stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)], axis=1)
+    for i in range(n):
+        coef, *_ = np.linalg.lstsq(basis, y[:, i], rcond=None)
+        want = amp * (0.25 + 0.75 * i / (n - 1))
+        assert math.hypot(coef[0], coef[1]) == pytest.approx(want, rel=0.05, abs=0.01 * amp)
+
+
 def free_body_box(amplitude: float, internal: bool, coupling: str = "boundary"):
     data = {
         "domain": {
