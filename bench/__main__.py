@@ -121,13 +121,6 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
     b = sim.bodies
 
     @ti.kernel
-    def kick_drift(dt: ti.f32):
-        sim.integrator.kick_drift(dt)
-        if ti.static(b.active):
-            b.kick(0.5 * dt)
-            b.drift(dt)
-
-    @ti.kernel
     def neighbour_grid():
         if ti.static(b.active):
             b.place_particles()
@@ -146,18 +139,13 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
         if ti.static(b.active):
             b.update_forces(t)
 
-    @ti.kernel
-    def kick_checks(dt: ti.f32):
-        sim.integrator.kick(0.5 * dt, 1.0)
-        sim._measure_stage()
-
-    calls = {
-        "kick_drift": lambda: kick_drift(1e-9),
+    calls = {  # the step's own first and last kernels; its forces kernel split in four
+        "kick_drift": lambda: sim._drift_kernel(1e-9),
         "neighbour_grid": neighbour_grid,
         "density": density,
         "forces": forces,
         "bodies": lambda: bodies(sim.t),
-        "kick_checks": lambda: kick_checks(1e-9),
+        "kick_checks": lambda: sim._finish_kernel(1e-9, 1.0),
     }
     out = {}
     for name, fn in calls.items():

@@ -47,6 +47,13 @@ class FluidModel:
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
         self.has_kernel_bodies = False
+        self.solid = None  # their density share at each fluid particle (summation only)
+
+    def attach_kernel_bodies(self, bodies) -> None:
+        """Let kernel-mode metaballs act on the fluid (density share and pair forces)."""
+        self.bodies, self.has_kernel_bodies = bodies, True
+        if self.solid_in_density:
+            self.solid = ti.field(ti.f32, self.ps.n)  # kg/m^dim, valid in the current order
 
     @property
     def solid_in_density(self) -> bool:
@@ -55,6 +62,7 @@ class FluidModel:
 
     @ti.func
     def g_vec(self):
+        """Gravity, m/s^2."""
         return ti.Vector(self.gravity, dt=ti.f32)
 
     # ------------------------------------------------------------ equation of state
@@ -81,10 +89,7 @@ class FluidModel:
         ps = self.ps
         if ps.kind[j] == FLUID:
             w = self.W.w(r)
-            g_dot_r = 0.0
-            for a in ti.static(range(self.dim)):
-                g_dot_r += self.gravity[a] * rij[a]
-            acc[0] += ps.p[j] * w + ps.rho[j] * g_dot_r * w
+            acc[0] += ps.p[j] * w + ps.rho[j] * self.g_vec().dot(rij) * w
             acc[1] += w
             for a in ti.static(range(self.dim)):
                 acc[2 + a] += ps.v[j][a] * w
@@ -112,7 +117,9 @@ class FluidModel:
                     rho = 0.0
                     self.grid.for_each_neighbour(i, self._sum_task, rho)
                     if ti.static(self.solid_in_density):
-                        rho += self.bodies.kernel_density(i)
+                        solid = self.bodies.kernel_density(i)
+                        self.solid[i] = solid
+                        rho += solid
                     ps.rho[i] = rho
                 ps.p[i] = self.pressure(ps.rho[i])
                 ps.pr[i] = ps.p[i] / (ps.rho[i] * ps.rho[i])
@@ -201,7 +208,7 @@ class FluidModel:
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
-                acc = ti.Vector(self.gravity, dt=ti.f32)
+                acc = self.g_vec()
                 self.grid.for_each_neighbour(i, self._force_task, acc)
                 if ti.static(self.has_kernel_bodies):
                     acc += self.bodies.kernel_accel(i)

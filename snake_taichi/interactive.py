@@ -1,13 +1,12 @@
 """``snake-taichi run SCENE --show``: a live GGUI window with gait sliders, pause and reset."""
 
-import dataclasses
 import math
 import os
 
 import numpy as np
 
 from .config import ConfigError
-from .layout import gait_amplitudes
+from .layout import gait_envelope
 from .render import FrameWriter
 from .schema import Scene
 from .simulation import Simulation
@@ -61,11 +60,7 @@ def apply_gait(sim: Simulation, amplitude: float, frequency: float, phase_lag: f
     b = sim.bodies
     if not b.active:
         return
-    unit = [
-        dataclasses.replace(c, gait=dataclasses.replace(c.gait, amplitude=1.0))
-        for c in sim.scene.bodies
-    ]
-    envelope = np.concatenate([gait_amplitudes(c) for c in unit])  # head-to-tail profile
+    envelope = np.concatenate([gait_envelope(c) for c in sim.scene.bodies])
     b.amp.from_numpy((amplitude * envelope).astype(np.float32))
     b.w.fill(2 * math.pi * frequency)
     first = b.first.to_numpy()

@@ -102,15 +102,19 @@ def estimate_counts(scene: Scene) -> dict[str, int]:
     return {"fluid": int(n_fluid), "wall": int(n_wall), "body": int(n_body)}
 
 
-def gait_amplitudes(body: Body) -> np.ndarray:
-    """A_i per metaball, head first: A (r + (1 - r) i / (n - 1)), r = gait.head_amplitude.
+def gait_envelope(body: Body) -> np.ndarray:
+    """A_i / A per metaball, head first: r + (1 - r) i / (n - 1), r = gait.head_amplitude.
 
     r = 1 is the paper's uniform amplitude; r < 1 grows the wave towards the tail, as
     in anguilliform swimmers (small head motion, largest at the tail).
     """
-    g = body.gait
-    frac = np.arange(body.count) / max(body.count - 1, 1)
-    return g.amplitude * (g.head_amplitude + (1.0 - g.head_amplitude) * frac)
+    r = body.gait.head_amplitude
+    return r + (1.0 - r) * np.arange(body.count) / max(body.count - 1, 1)
+
+
+def gait_amplitudes(body: Body) -> np.ndarray:
+    """A_i per metaball, head first, m."""
+    return body.gait.amplitude * gait_envelope(body)
 
 
 def chain_centres(body: Body) -> np.ndarray:

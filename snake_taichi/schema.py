@@ -97,7 +97,7 @@ class Time:
     dt: float = spec(0.0, unit="s", ge=0.0, doc="fixed time step; 0 = adaptive")
     cfl: float = spec(0.25, gt=0.0, le=10.0, doc="acoustic CFL number")
     dt_min: float = spec(1e-9, unit="s", gt=0.0, doc="a step below this is a failure")
-    damping: float = spec(0.0, unit="s", ge=0.0, doc="relaxation time tau of v -= v dt/tau")
+    damping: float = spec(0.0, unit="s", ge=0.0, doc="relaxation time tau: v /= 1 + dt/tau")
     damping_until: float = spec(0.0, unit="s", ge=0.0, doc="fluid damping acts for t < this")
 
 

@@ -87,8 +87,7 @@ class Simulation:
         self.fluid = FluidModel(scene, self.der, self.ps, self.grid, self.kernel)
         self.bodies = Bodies(scene, self.der, layout, self.ps, self.kernel)
         if self.bodies.has_kernel:
-            self.fluid.bodies = self.bodies
-            self.fluid.has_kernel_bodies = True
+            self.fluid.attach_kernel_bodies(self.bodies)
         self.integrator = Integrator(scene, self.ps)
         self.lower, self.upper = tuple(scene.domain.lower), tuple(scene.domain.upper)
         self.modes = tuple(getattr(walls, WALL_NAMES[i]) for i in range(2 * self.dim))
@@ -139,7 +138,7 @@ class Simulation:
                         dens = ti.max(dens, ti.abs(r / self.der.rho0 - 1.0))
                         own = r  # the fluid's own density: kernel-mode metaballs' solid removed
                         if ti.static(self.fluid.solid_in_density):
-                            own -= self.bodies.kernel_density(i)
+                            own -= self.fluid.solid[i]  # stored by this step's density pass
                         rhomax = ti.max(rhomax, own / self.der.rho0)
                         amax = ti.max(amax, a.norm())
                         escaped = False
