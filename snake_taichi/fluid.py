@@ -5,7 +5,8 @@ Sources (see docs/physics.md for the full list and the deviations from the paper
 - continuity d rho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij (Monaghan 1992, eq. 4.3)
   with delta-SPH diffusion (Molteni & Colagrossi 2009, eq. 8) of the departure from
   hydrostatics (Fourtakas, Dominguez, Vacondio & Rogers 2019);
-- Tait equation P = P0 [(rho/rho0)^gamma - 1], P0 = rho0 c0^2 / gamma (paper; Monaghan 1994);
+- Tait equation P = P0 [(rho/rho0)^gamma - 1] + P_b, P0 = rho0 c0^2 / gamma (paper; Monaghan
+  1994), with an optional background pressure P_b (Morris, Fox & Zhu 1997, section 3.2);
 - symmetric pressure force -m_j (P_i/rho_i^2 + P_j/rho_j^2) grad_i W_ij (paper, eq. 4);
 - artificial viscosity Pi_ij (Monaghan 1992, eq. 4.2);
 - laminar viscosity (Morris, Fox & Zhu 1997, eq. 8);
@@ -42,6 +43,7 @@ class FluidModel:
         self.continuity = scene.sph.density == "continuity"
         self.delta = scene.sph.delta
         self.clamp = scene.sph.clamp_negative_pressure
+        self.pb = scene.sph.background_pressure  # Pa
         self.no_slip = scene.domain.walls.slip == "no_slip"
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
@@ -68,8 +70,8 @@ class FluidModel:
     # ------------------------------------------------------------ equation of state
     @ti.func
     def pressure(self, rho: ti.f32) -> ti.f32:
-        """Tait equation of state."""
-        p = self.p0 * ((rho / self.rho0) ** self.gamma - 1.0)
+        """Tait equation of state plus the background pressure P_b (Morris et al. 1997)."""
+        p = self.p0 * ((rho / self.rho0) ** self.gamma - 1.0) + self.pb
         if ti.static(self.clamp):
             p = ti.max(p, 0.0)
         return p
@@ -77,7 +79,7 @@ class FluidModel:
     @ti.func
     def density_of(self, p: ti.f32) -> ti.f32:
         """Inverse Tait equation (wall particles, Adami 2012 eq. 28)."""
-        return self.rho0 * ti.max(p / self.p0 + 1.0, 1e-3) ** self.inv_gamma
+        return self.rho0 * ti.max((p - self.pb) / self.p0 + 1.0, 1e-3) ** self.inv_gamma
 
     # ------------------------------------------------------------ density
     @ti.func

@@ -88,6 +88,9 @@ class SPH:
     viscosity: float = spec(0.0, unit="m^2/s", ge=0.0, doc="kinematic viscosity nu (Morris 1997)")
     gravity: tuple[float, ...] = spec((0.0, 0.0), unit="m/s^2", length=(2, 3))
     clamp_negative_pressure: bool = spec(False, doc="set P < 0 to 0 (free surfaces)")
+    background_pressure: float = spec(
+        0.0, unit="Pa", ge=0.0, doc="P_b added to the Tait pressure (closed flows)"
+    )
 
 
 @dataclass(frozen=True)
@@ -135,6 +138,7 @@ class Body:
     damping: float = spec(0.0, unit="N s/m", ge=0.0, doc="spring damping; 0 = derived")
     bending: float = spec(0.0, unit="N m/rad", ge=0.0, doc="angular spring between links")
     coupling: str = spec("boundary", choices=("boundary", "kernel"), doc="fluid coupling")
+    skin: bool = spec(False, doc="boundary particles close the gaps between metaballs")
     gait: Gait = field(default_factory=Gait)
 
 
