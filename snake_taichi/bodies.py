@@ -4,12 +4,14 @@ Each metaball is a rigid disc (centre X, angle phi) integrated with velocity Ver
 like the fluid. Forces on metaball k (all per metaball, gathered without atomics so
 that sums are deterministic):
 - fluid: boundary mode sums the forces on its Akinci boundary particles (and their
-  torque); kernel mode sums the paper-style kernel pair forces (see ``kernel_accel``);
+  torque), plus its share of the skin particles on its two links (see ``_skin_share``);
+  kernel mode sums the paper-style kernel pair forces (see ``kernel_accel``);
 - springs to its chain neighbours, F = k (d - L0) e + c ((v_j - v_k) . e) e;
 - bending, an angular spring E = kb theta^2 / 2 on the turning angle of each joint;
 - contact, a penalty k_c (R_k + R_j - d) on any overlapping metaball;
 - the gait, F = -A M omega^2 sin(omega t + theta_i) n (paper, section 3.2), with
-  theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail;
+  theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail, less
+  its net force and moment when it is internal (``_external_part``);
 - gravity M g; reflecting walls act on the disc's rim, particle walls by penalty.
 """
 
@@ -96,6 +98,7 @@ class Bodies:
         self.nfix = f32v()  # fixed transverse direction
         self.kmode = i32s()  # 1: kernel coupling, 0: boundary particles
         self.bp_lo, self.bp_hi = i32s(), i32s()  # pid range of its boundary particles
+        self.sk_lo, self.sk_hi = i32s(), i32s()  # pid range of the skin of link (k, k+1)
         self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
         self.support = der.support
         self.tab_ds = 2.0 * der.support / (SURFACE_SAMPLES - 1)
@@ -111,15 +114,15 @@ class Bodies:
         self.stretch_limit = 0.5
         self.omega_spring = 0.0
         if self.active:
-            self._load(der, chains, layout.owner)
+            self._load(der, chains, layout.owner, layout.link)
 
     # ------------------------------------------------------------ set-up
-    def _load(self, der: Derived, chains: list[Chain], owner: np.ndarray) -> None:
+    def _load(self, der: Derived, chains: list[Chain], owner: np.ndarray, link: np.ndarray) -> None:
         cols: dict[str, list] = {
             k: []
             for k in (
                 "X V M I R phase amp w ramp ks cs kb rest prev next first last internal follow "
-                "nfix kmode bp_lo bp_hi"
+                "nfix kmode bp_lo bp_hi sk_lo sk_hi"
             ).split()
         }
         k0 = 0
@@ -164,6 +167,9 @@ class Bodies:
                 cols["kmode"].append(int(b.coupling == "kernel"))
                 cols["bp_lo"].append(int(idx[0]) if len(idx) else 0)
                 cols["bp_hi"].append(int(idx[-1]) + 1 if len(idx) else 0)
+                sk = np.nonzero(link == k)[0]
+                cols["sk_lo"].append(int(sk[0]) if len(sk) else 0)
+                cols["sk_hi"].append(int(sk[-1]) + 1 if len(sk) else 0)
             k0 += nb
         self.omega_spring = omega_max
         for name, values in cols.items():
@@ -215,20 +221,41 @@ class Bodies:
                         self.V[k][a] = -ti.abs(self.V[k][a])
 
     @ti.func
+    def _link(self, k):
+        """Link (k, next k): vector d, unit normal n (e rotated +90 deg) and its rate w."""
+        d = self.X[self.next[k]] - self.X[k]
+        dv = self.V[self.next[k]] - self.V[k]
+        r2 = d.norm_sqr()
+        n = ti.Vector([-d[1], d[0]]) / ti.sqrt(r2)
+        return d, n, (d[0] * dv[1] - d[1] * dv[0]) / r2, dv
+
+    @ti.func
     def place_particles(self):
-        """Move each boundary particle rigidly with its metaball."""
+        """Move each disc's boundary particles rigidly with it, and each skin particle
+        with its link: x = X_k + sigma (X_k+1 - X_k) + q n, so it stays at the same
+        fraction of the link and distance from its axis as the link stretches and turns.
+        """
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == BODY:
                 pid = ps.pid[i]
                 k = ps.owner[pid]
-                d = self.rot(self.phi[k], ps.offset[pid])
-                x = self.X[k] + d
+                x, v = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
+                if k >= 0:
+                    d = self.rot(self.phi[k], ps.offset[pid])
+                    x = self.X[k] + d
+                    v = self.V[k] + self.omega[k] * ti.Vector([-d[1], d[0]])
+                else:
+                    k = ps.link[pid]
+                    sq = ps.offset[pid]
+                    d, n, wl, dv = self._link(k)
+                    x = self.X[k] + sq[0] * d + sq[1] * n
+                    v = self.V[k] + sq[0] * dv + sq[1] * wl * ti.Vector([-n[1], n[0]])
                 for a in ti.static(range(self.dim)):
                     if ti.static(self.periodic[a]):
                         x[a] = self.lower[a] + (x[a] - self.lower[a]) % self.length[a]
                 ps.x[i] = x
-                ps.v[i] = self.V[k] + self.omega[k] * ti.Vector([-d[1], d[0]])
+                ps.v[i] = v
 
     # ------------------------------------------------------------ kernel coupling
     @ti.func
@@ -307,6 +334,30 @@ class Bodies:
 
     # ------------------------------------------------------------ forces
     @ti.func
+    def _skin_share(self, k, end: ti.template()):
+        """Force that the skin of link (k, k+1) passes to its metaball k (end 0) or k+1 (1).
+
+        A skin particle's force F at (sigma, q) goes to the two ends in the ratio
+        1 - sigma : sigma, and its moment q (n x F) about the axis as the couple
+        +-(q (n x F) / |d|) n on k+1 and k. Linear and angular momentum are kept
+        exactly, and the work matches the particle's velocity (``place_particles``).
+        """
+        ps = self.ps
+        f = ti.Vector.zero(ti.f32, self.dim)
+        if self.sk_hi[k] > self.sk_lo[k]:
+            d, n, _, _ = self._link(k)
+            inv_len = 1.0 / d.norm()
+            for pid in range(self.sk_lo[k], self.sk_hi[k]):
+                fb = ps.fb[ps.where[pid]]
+                sq = ps.offset[pid]
+                couple = sq[1] * (n[0] * fb[1] - n[1] * fb[0]) * inv_len * n
+                if ti.static(end == 0):
+                    f += (1.0 - sq[0]) * fb - couple
+                else:
+                    f += sq[0] * fb + couple
+        return f
+
+    @ti.func
     def _spring(self, k, j, rest):
         """Force on k from the spring to j."""
         d = self.X[j] - self.X[k]
@@ -357,6 +408,35 @@ class Bodies:
         return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * ramp * self._normal(k)
 
     @ti.func
+    def _external_part(self, k, t):
+        """The share of metaball k in the chain's net gait force and net gait moment.
+
+        Internal actuation subtracts it: a uniform acceleration a = sum F / sum M and a
+        rigid angular acceleration alpha = tau / I about the centre of mass c (tau the
+        moment of the remaining forces, I = sum M |X - c|^2), so that the gait, like
+        muscles, exerts no net force and no net torque on the chain.
+        """
+        fsum, msum = ti.Vector.zero(ti.f32, self.dim), 0.0
+        c = ti.Vector.zero(ti.f32, self.dim)
+        for j in range(self.first[k], self.last[k] + 1):
+            fsum += self._gait(j, t)
+            msum += self.M[j]
+            c += self.M[j] * self.X[j]
+        c /= msum
+        acc = fsum / msum
+        tau, inertia = 0.0, 0.0
+        for j in range(self.first[k], self.last[k] + 1):
+            r = self.X[j] - c
+            g = self._gait(j, t) - self.M[j] * acc
+            tau += r[0] * g[1] - r[1] * g[0]
+            inertia += self.M[j] * r.norm_sqr()
+        r = self.X[k] - c
+        alpha = 0.0
+        if inertia > 0.0:
+            alpha = tau / inertia
+        return self.M[k] * (acc + alpha * ti.Vector([-r[1], r[0]]))
+
+    @ti.func
     def _forces(self, t):
         ps = self.ps
         for k in range(self.n):
@@ -372,16 +452,16 @@ class Bodies:
                     d = self.rot(self.phi[k], ps.offset[pid])
                     f += fb
                     tau += d[0] * fb[1] - d[1] * fb[0]
+                if self.next[k] >= 0:
+                    f += self._skin_share(k, 0)
+                if self.prev[k] >= 0:
+                    f += self._skin_share(self.prev[k], 1)
             self.Ff[k] = f
             self.tau[k] = tau
         for k in range(self.n):
             fa = self._gait(k, t)
             if self.internal[k] == 1:
-                mean, msum = ti.Vector.zero(ti.f32, self.dim), 0.0
-                for j in range(self.first[k], self.last[k] + 1):
-                    mean += self._gait(j, t)
-                    msum += self.M[j]
-                fa -= self.M[k] * mean / msum
+                fa -= self._external_part(k, t)
             self.Fa[k] = fa
         for k in range(self.n):
             f = self.Ff[k] + self.Fa[k] + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)

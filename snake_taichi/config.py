@@ -294,6 +294,12 @@ def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
             'got "kernel" with sph.density = "continuity"; allowed: "boundary", or '
             '"kernel" with sph.density = "summation"',
         )
+    if body.skin and body.coupling != "boundary":
+        _fail(
+            source,
+            f"{key}.skin",
+            'got true with coupling = "kernel"; allowed: false, or true with coupling = "boundary"',
+        )
     radii = body_radii(body)
     for j in range(body.count - 1):
         if body.spacing < radii[j] + radii[j + 1]:

@@ -1,7 +1,8 @@
 """The initial particle layout, built with numpy before any Taichi field exists.
 
 Fluid on a square lattice (cell-centred, spacing dx), wall particles in layers outside
-each ``particles`` face, and metaball boundary particles in rings inside each disc.
+each ``particles`` face, metaball boundary particles in rings inside each disc and, for
+chains with ``skin``, in lines that fill the crevices between neighbouring discs.
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ class Layout:
     rho: np.ndarray  # (N,) densities, kg/m^dim
     kind: np.ndarray  # (N,) FLUID, WALL or BODY
     mass: np.ndarray  # (N,) masses, kg
-    owner: np.ndarray  # (N,) metaball index of BODY particles, else -1
-    offset: np.ndarray  # (N, dim) body-frame offsets of BODY particles, m
+    owner: np.ndarray  # (N,) metaball index of a disc's BODY particles, else -1
+    offset: np.ndarray  # (N, dim) body-frame offsets (disc), m; (sigma, q) (skin)
+    link: np.ndarray  # (N,) skin particles: first metaball k of the link (k, k+1), else -1
     chains: list[Chain]
     grid_lower: tuple[float, ...]  # region the neighbour grid covers, m
     grid_upper: tuple[float, ...]
@@ -166,16 +168,106 @@ def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
     return np.concatenate(pts)
 
 
-def akinci_volumes(offsets: np.ndarray, kernel: str, h: float) -> np.ndarray:
-    """Boundary-particle volumes V_b = 1 / sum_b' W(x_b - x_b') (Akinci et al. 2012, eq. 4)."""
-    d = np.linalg.norm(offsets[:, None, :] - offsets[None, :, :], axis=2) / h
-    if kernel == "cubic":
-        f = np.where(d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0))
-    else:
-        t = np.clip(1 - 0.5 * d, 0, None)
-        f = t**4 * (1 + 2 * d)
-    w = sigma(kernel, 2) / h**2 * f
-    return 1.0 / w.sum(axis=1)
+def skin_offsets(ra: float, rb: float, length: float, dx: float, depth: float) -> np.ndarray:
+    """Skin samples of the link from disc a (at 0) to disc b (at ``length`` along the axis).
+
+    They fill the crevices of the two discs' hull, whose half-width runs linearly from
+    ra to rb, outside both discs, in lines parallel to the hull surface at depths
+    (k + 1/2) dx down to ``depth``, dx apart along the link. Returned as (sigma, q):
+    sigma = s / length along the link, q across it (m).
+    """
+    n_s = max(int(round(length / dx)), 1)
+    pts = [np.zeros((0, 2))]
+    k = 0
+    while k * dx < depth:
+        s = (np.arange(n_s) + 0.5 * (1 + k % 2)) * length / n_s
+        w = ra + (rb - ra) * s / length - (k + 0.5) * dx
+        for q in (w, -w):
+            keep = (w > 0) & (np.hypot(s, q) >= ra) & (np.hypot(s - length, q) >= rb)
+            pts.append(np.stack([s[keep] / length, q[keep]], axis=1))
+        k += 1
+    return np.concatenate(pts)
+
+
+def akinci_volumes(points: np.ndarray, kernel: str, h: float, chunk: int = 512) -> np.ndarray:
+    """Boundary-particle volumes V_b = 1 / sum_b' W(x_b - x_b') (Akinci et al. 2012, eq. 4).
+
+    Pairs are found by sorting along x and scanning a band of one support (2h) around
+    each chunk, so memory stays at chunk x band.
+    """
+    order = np.argsort(points[:, 0], kind="stable")
+    p = points[order]
+    vol = np.empty(len(p))
+    for lo in range(0, len(p), chunk):
+        c = p[lo : lo + chunk]
+        a = np.searchsorted(p[:, 0], c[0, 0] - 2 * h, side="left")
+        b = np.searchsorted(p[:, 0], c[-1, 0] + 2 * h, side="right")
+        d = np.linalg.norm(c[:, None, :] - p[None, a:b, :], axis=2) / h
+        if kernel == "cubic":
+            f = np.where(
+                d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0)
+            )
+        else:
+            f = np.clip(1 - 0.5 * d, 0, None) ** 4 * (1 + 2 * d)
+        vol[lo : lo + chunk] = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
+    out = np.empty_like(vol)
+    out[order] = vol
+    return out
+
+
+def _link_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    d = b - a
+    length = float(np.linalg.norm(d))
+    e = d / length
+    return e, np.array([-e[1], e[0]]), length
+
+
+def in_skin_hull(x: np.ndarray, chain: Chain, margin: float) -> np.ndarray:
+    """Whether each point lies within ``margin`` of the hull between neighbouring discs."""
+    inside = np.zeros(len(x), dtype=bool)
+    for j in range(len(chain.radii) - 1):
+        a, b = chain.centres[j], chain.centres[j + 1]
+        e, n, length = _link_frame(a, b)
+        s, q = (x - a) @ e, (x - a) @ n
+        ra, rb = chain.radii[j], chain.radii[j + 1]
+        w = ra + (rb - ra) * np.clip(s / length, 0.0, 1.0)
+        inside |= (s >= 0) & (s <= length) & (np.abs(q) < w + margin)
+    return inside
+
+
+def _chain_particles(
+    ch: Chain, ball: int, rings: dict, scene: Scene, der: Derived
+) -> list[tuple[np.ndarray, ...]]:
+    """Boundary particles of one chain: (x, mass, owner, offset, link) per disc and link.
+
+    Without a skin each disc's volumes are its own samples' (cached per radius, since
+    the discs move independently). With a skin the discs and crevices form one surface,
+    and the volumes are computed over all of the chain's samples at rest.
+    """
+    bdx = BOUNDARY_SPACING * der.dx
+    out = []
+    for k, (c, r) in enumerate(zip(ch.centres, ch.radii, strict=True)):
+        if float(r) not in rings:
+            ring = ring_offsets(float(r), bdx, der.support)
+            rings[float(r)] = ring, akinci_volumes(ring, scene.sph.kernel, der.h)
+        off, vol = rings[float(r)]
+        owner = np.full(len(off), ball + k, dtype=np.int32)
+        out.append((c + off, der.rho0 * vol, owner, off, np.full(len(off), -1, dtype=np.int32)))
+    if ch.body.skin:
+        for k in range(len(ch.radii) - 1):
+            a, b = ch.centres[k], ch.centres[k + 1]
+            e, n, length = _link_frame(a, b)
+            sq = skin_offsets(ch.radii[k], ch.radii[k + 1], length, bdx, der.support)
+            x = a + sq[:, :1] * (b - a) + sq[:, 1:] * n
+            link = np.full(len(sq), ball + k, dtype=np.int32)
+            out.append((x, np.zeros(len(sq)), np.full(len(sq), -1, dtype=np.int32), sq, link))
+        allx = np.concatenate([o[0] for o in out])
+        vol = akinci_volumes(allx, scene.sph.kernel, der.h)
+        i0 = 0
+        for j, (x, _, owner, off, link) in enumerate(out):
+            out[j] = (x, der.rho0 * vol[i0 : i0 + len(x)], owner, off, link)
+            i0 += len(x)
+    return out
 
 
 def build_layout(scene: Scene, der: Derived) -> Layout:
@@ -193,6 +285,8 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         for ch in chains:
             for c, r in zip(ch.centres, ch.radii, strict=True):
                 keep &= np.linalg.norm(fluid - c, axis=1) >= r + FLUID_GAP * dx
+            if ch.body.skin:
+                keep &= ~in_skin_hull(fluid, ch, FLUID_GAP * dx)
         blocks.append(fluid[keep])
         kinds.append(FLUID)
     glo, ghi = wall_extent(scene)
@@ -208,28 +302,16 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
     mass = np.full(n_fw, der.mass)
     owner = np.full(n_fw, -1, dtype=np.int32)
     offset = np.zeros((n_fw, dim))
+    link = np.full(n_fw, -1, dtype=np.int32)
     ball = 0
-    body_x, body_kind, body_mass, body_owner, body_off = [], [], [], [], []
+    body = [(x, mass, owner, offset, link)]
     rings: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # per radius: offsets, volumes
     for ch in chains:
-        for c, r in zip(ch.centres, ch.radii, strict=True):
-            if ch.body.coupling == "boundary" and scene.fluid.enabled:
-                if float(r) not in rings:
-                    ring = ring_offsets(float(r), BOUNDARY_SPACING * dx, der.support)
-                    rings[float(r)] = ring, akinci_volumes(ring, scene.sph.kernel, der.h)
-                off, vol = rings[float(r)]
-                body_x.append(c[None, :] + off)
-                body_off.append(off)
-                body_mass.append(der.rho0 * vol)
-                body_owner.append(np.full(len(off), ball, dtype=np.int32))
-                body_kind.append(np.full(len(off), BODY, dtype=np.int32))
-            ball += 1
-    if body_x:
-        x = np.concatenate([x, *body_x])
-        kind = np.concatenate([kind, *body_kind])
-        mass = np.concatenate([mass, *body_mass])
-        owner = np.concatenate([owner, *body_owner])
-        offset = np.concatenate([offset, *body_off])
+        if ch.body.coupling == "boundary" and scene.fluid.enabled:
+            body += _chain_particles(ch, ball, rings, scene, der)
+        ball += len(ch.radii)
+    x, mass, owner, offset, link = (np.concatenate(cols) for cols in zip(*body, strict=True))
+    kind = np.concatenate([kind, np.full(len(x) - n_fw, BODY, dtype=np.int32)])
     n = len(kind)
     rho = np.full(n, der.rho0)
     if scene.fluid.enabled and any(scene.sph.gravity):
@@ -242,6 +324,7 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         mass=mass,
         owner=owner,
         offset=offset,
+        link=link,
         chains=chains,
         grid_lower=glo,
         grid_upper=ghi,

@@ -3,7 +3,7 @@
 All particles (fluid, wall, metaball boundary) share one set of fields so that one
 neighbour grid and one neighbour loop serve every interaction. The grid reorders the
 *sorted* fields by cell every step; per-particle constants that are never read in the
-inner loops (owner metaball, body-frame offset) are indexed by the original id ``pid``.
+inner loops (owner metaball, body-frame offset, skin link) are indexed by the original id ``pid``.
 """
 
 import numpy as np
@@ -35,8 +35,11 @@ class Particles:
         self.vw = ti.Vector.field(dim, ti.f32, n)  # wall velocity seen by viscosity, m/s
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
-        self.owner = ti.field(ti.i32, n)  # metaball of a BODY particle, else -1
-        self.offset = ti.Vector.field(dim, ti.f32, n)  # body-frame offset from its centre, m
+        self.owner = ti.field(ti.i32, n)  # metaball of a disc's BODY particle, else -1
+        self.offset = ti.Vector.field(
+            dim, ti.f32, n
+        )  # disc: body-frame offset, m; skin: (sigma, q)
+        self.link = ti.field(ti.i32, n)  # skin particle: first metaball of its link, else -1
         self.where = ti.field(ti.i32, n)  # current sorted index of each pid
         # --- scratch for the reorder
         self._x = ti.Vector.field(dim, ti.f32, n)
@@ -56,6 +59,7 @@ class Particles:
         self.mass.from_numpy(layout.mass.astype(np.float32))
         self.owner.from_numpy(layout.owner.astype(np.int32))
         self.offset.from_numpy(layout.offset.astype(np.float32))
+        self.link.from_numpy(layout.link.astype(np.int32))
         self.where.from_numpy(np.arange(self.n, dtype=np.int32))
         self.a.fill(0.0)
         self.drho.fill(0.0)

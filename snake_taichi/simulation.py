@@ -74,6 +74,7 @@ class Simulation:
             layout.kind = np.asarray([WALL], dtype=np.int32)
             layout.mass = np.asarray([self.der.mass])
             layout.owner = np.asarray([-1], dtype=np.int32)
+            layout.link = np.asarray([-1], dtype=np.int32)
         self.layout = layout
         self.n_fluid = layout.count(FLUID)
         self.n_wall = layout.count(WALL)

@@ -4,8 +4,10 @@ import math
 
 import numpy as np
 import pytest
+import taichi as ti
 from conftest import preset, scene_from
 
+from snake_taichi.layout import Chain, in_skin_hull
 from snake_taichi.particles import FLUID
 from snake_taichi.simulation import Simulation
 
@@ -72,7 +74,39 @@ def test_vacuum_gait_envelope_grows_towards_the_tail() -> None:
         assert math.hypot(coef[0], coef[1]) == pytest.approx(want, rel=0.05, abs=0.01 * amp)
 
 
-def free_body_box(amplitude: float, internal: bool, coupling: str = "boundary"):
+@pytest.mark.parametrize("internal", [False, True])
+def test_internal_gait_exerts_no_net_force_or_torque(internal: bool) -> None:
+    # In vacuum, from rest (ramp start): springs, bending and an internal gait are all
+    # internal forces, so the chain's momentum and its angular momentum about the
+    # centre of mass stay zero. The paper's gait (internal = false) has a net force
+    # and moment, which the check must see. The domain is tall so that no wall is hit.
+    scene = preset(
+        "metaballs_vacuum",
+        domain__upper=[10.0, 4.0],
+        bodies__0__head=[6.0, 2.0],
+        bodies__0__bending=50.0,
+        bodies__0__gait__internal=internal,
+        bodies__0__gait__start="ramp",
+    )
+    sim = Simulation(scene)
+    scale = 5 * 1e4 * 0.08 * 2 * math.pi * 1.0  # n M A omega, the gait's momentum scale
+    worst_p, worst_l = 0.0, 0.0
+    while sim.t < 3.0:
+        sim.step()
+        sim.check()
+        mb = sim.metaballs()
+        m, X, V = mb["M"][:, None], mb["X"], mb["V"]
+        r = X - np.average(X, axis=0, weights=m[:, 0])
+        worst_p = max(worst_p, np.abs((m * V).sum(axis=0)).max() / scale)
+        lz = np.sum(m[:, 0] * (r[:, 0] * V[:, 1] - r[:, 1] * V[:, 0]))
+        worst_l = max(worst_l, abs(lz) / (scale * 0.9))  # 0.9 m: half the chain
+    if internal:
+        assert worst_p < 1e-4 and worst_l < 1e-4
+    else:
+        assert worst_p > 0.01 and worst_l > 0.01
+
+
+def free_body_box(amplitude: float, internal: bool, coupling: str = "boundary", skin=False):
     data = {
         "domain": {
             "lower": [0.0, 0.0],
@@ -89,6 +123,7 @@ def free_body_box(amplitude: float, internal: bool, coupling: str = "boundary"):
                 "head": [1.0, 0.5],
                 "spacing": 0.25,
                 "coupling": coupling,
+                "skin": skin,
                 "gait": {"amplitude": amplitude, "frequency": 2.0, "internal": internal},
             }
         ],
@@ -97,13 +132,16 @@ def free_body_box(amplitude: float, internal: bool, coupling: str = "boundary"):
     return scene_from(data)
 
 
-@pytest.mark.parametrize("coupling", ["boundary", "kernel"])
+@pytest.mark.parametrize(
+    "coupling,skin", [("boundary", False), ("kernel", False), ("boundary", True)]
+)
 @pytest.mark.parametrize("amplitude,internal", [(0.0, False), (0.03, True), (0.03, False)])
-def test_momentum_of_fluid_plus_body(coupling, amplitude, internal) -> None:
+def test_momentum_of_fluid_plus_body(coupling, skin, amplitude, internal) -> None:
     # Fully periodic, no walls, no gravity: the only external force is the gait when
     # it is not made internal, so P(t) - P(0) = int sum_i F_i dt, which we integrate
-    # alongside; with internal actuation or none, P is constant.
-    scene = free_body_box(amplitude, internal, coupling)
+    # alongside; with internal actuation or none, P is constant. With a skin the
+    # forces on the crevice particles reach the metaballs split by link position.
+    scene = free_body_box(amplitude, internal, coupling, skin)
     sim = Simulation(scene)
     p0 = np.array([sim.totals()["momentum_x"], sim.totals()["momentum_y"]])
     scale = sim.totals()["mass"] * 0.1
@@ -118,6 +156,133 @@ def test_momentum_of_fluid_plus_body(coupling, amplitude, internal) -> None:
     if amplitude > 0 and not internal:
         assert np.abs(expected).max() > 100 * 1e-4 * scale  # the check can see it
     assert np.abs(p1 - p0 - expected).max() < 1e-4 * scale
+
+
+def oscillating_disc(background_pressure: float):
+    r, dx = 0.1, 0.025
+    data = {
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [1.0, 1.0],
+            "walls": {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+        },
+        "fluid": {"spacing": dx},
+        "sph": {"reference_speed": 0.6, "alpha": 0.05, "background_pressure": background_pressure},
+        "bodies": [
+            {
+                "count": 1,
+                "radius": [r],
+                "mass": 1000 * math.pi * r * r,
+                "head": [0.5, 0.5],
+                "gait": {"amplitude": 0.1, "frequency": 2.0},
+            }
+        ],
+        "render": {"enabled": False},
+    }
+    return scene_from(data)
+
+
+@pytest.mark.parametrize("background_pressure,attached", [(0.0, False), (2500.0, True)])
+def test_fluid_follows_a_receding_body(background_pressure: float, attached: bool) -> None:
+    # A neutrally buoyant disc (R = 0.1 m) swings at 2 Hz with ~0.6 m/s peak speed in a
+    # closed periodic box. Behind it the pressure falls below the ambient one. A
+    # boundary never pulls (Akinci pressure mirroring keeps P >= 0), so with P_b = 0
+    # the fluid lets go and an empty pocket opens on the lee side; a background
+    # pressure (here ~0.5 P0, well above the ~rho v^2 ~ 400 Pa suction) keeps P > 0 and
+    # the fluid attached. Measured: the emptiest of 8 sectors of the annulus
+    # R < r < R + 2 dx (about 8 particles each at rest) holds 0 without P_b, 5 with it.
+    sim = Simulation(oscillating_disc(background_pressure))
+    r, dx = 0.1, 0.025
+    emptiest = 1_000
+    while sim.t < 0.5:
+        sim.step()
+        sim.check()
+        if sim.steps % 10 == 0:
+            rel = sim.positions()[sim.kinds() == FLUID] - sim.metaballs()["X"][0]
+            rel -= np.round(rel)  # minimum image in the 1 m box
+            dist = np.linalg.norm(rel, axis=1)
+            near = (dist > r) & (dist < r + 2 * dx)
+            sector = ((np.arctan2(rel[near, 1], rel[near, 0]) + np.pi) / (np.pi / 4)).astype(int)
+            emptiest = min(emptiest, np.bincount(sector % 8, minlength=8).min())
+    assert (emptiest >= 3) if attached else (emptiest <= 1)
+
+
+@ti.kernel
+def _metaball_forces(bodies: ti.template()):
+    bodies.update_forces(0.0)
+
+
+def test_skin_passes_force_and_moment_to_the_metaballs() -> None:
+    # Random forces on the skin particles only (discs get none): the fluid forces the
+    # metaballs receive must sum to the same force and the same moment about the origin.
+    sim = Simulation(free_body_box(0.0, False, skin=True))
+    link = sim.layout.link
+    skin = link >= 0
+    assert skin.sum() > 20
+    rng = np.random.default_rng(1)
+    f = np.where(skin[:, None], rng.normal(size=(len(link), 2)), 0.0).astype(np.float32)
+    where = sim.ps.where.to_numpy()
+    fb = np.zeros_like(f)
+    fb[where] = f  # fb is in sorted order
+    sim.ps.fb.from_numpy(fb)
+    _metaball_forces(sim.bodies)
+    x = sim.ps.numpy_by_pid("x").astype(np.float64)
+    mb = sim.metaballs()
+    X, Ff = mb["X"], mb["Ff"]
+    assert np.abs(Ff.sum(axis=0) - f.sum(axis=0)).max() < 1e-4
+    moment = np.sum(x[:, 0] * f[:, 1] - x[:, 1] * f[:, 0])
+    assert abs(np.sum(X[:, 0] * Ff[:, 1] - X[:, 1] * Ff[:, 0]) - moment) < 1e-3
+    assert abs(moment) > 0.1  # the check can see a lost couple
+
+
+@pytest.mark.parametrize("skin", [False, True])
+def test_skin_keeps_fluid_out_of_the_crevices(skin: bool) -> None:
+    # Between touching discs the chain's outline has deep crevices (0.43 R^2 each side
+    # of a joint); without a skin fluid sits in them and is pumped in and out as the
+    # joints bend. With a skin no fluid centre gets past the hull's outermost skin line
+    # (dx/4 inside the hull), while the chain bends through +-30 degrees.
+    scene = scene_from(
+        {
+            "domain": {
+                "lower": [0.0, 0.0],
+                "upper": [1.5, 1.0],
+                "walls": {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+            },
+            "fluid": {"spacing": 0.025},
+            "sph": {"reference_speed": 0.6, "alpha": 0.05, "background_pressure": 2000.0},
+            "bodies": [
+                {
+                    "count": 4,
+                    "radius": [0.1],
+                    "mass": 1000 * math.pi * 0.01,
+                    "head": [1.1, 0.5],
+                    "spacing": 0.205,
+                    "skin": skin,
+                    "bending": 2.0,
+                    "gait": {"amplitude": 0.08, "frequency": 2.0, "internal": True},
+                }
+            ],
+            "render": {"enabled": False},
+        }
+    )
+    sim = Simulation(scene)
+    chain, dx = sim.layout.chains[0], 0.025
+    inside_counts = []
+    while sim.t < 0.4:
+        sim.step()
+        sim.check()
+        if sim.steps % 20 == 0:
+            X = sim.metaballs()["X"]
+            now = Chain(X, chain.radii, chain.mass, chain.tangent, chain.body)
+            fl = sim.positions()[sim.kinds() == FLUID]
+            discs = np.min(np.linalg.norm(fl[:, None] - X[None], axis=2) - chain.radii, axis=1)
+            crevice = in_skin_hull(fl, now, -0.25 * dx) & (discs > 0)
+            inside_counts.append(int(crevice.sum()))
+    assert len(inside_counts) > 5
+    if skin:
+        assert max(inside_counts) == 0
+    else:
+        assert min(inside_counts) > 4  # the test can see fluid in the crevices
 
 
 def buoyancy_tank(density_ratio: float, coupling: str = "boundary"):

@@ -90,6 +90,14 @@ def test_kernel_coupling_needs_summation_density(capsys, tmp_path) -> None:
     assert_one_line(err, "bodies.0.coupling", "summation")
 
 
+def test_skin_needs_boundary_coupling(capsys, tmp_path) -> None:
+    # the skin is made of boundary particles; kernel-mode metaballs have none
+    args = ["run", str(SEA_SNAKE), "--no-render", "--set", "bodies.0.coupling=kernel"]
+    code, err = run_cli(capsys, tmp_path, [*args, "--set", "bodies.0.skin=true"])
+    assert code == 2
+    assert_one_line(err, "bodies.0.skin", 'coupling = "boundary"')
+
+
 def test_malformed_toml(capsys, tmp_path) -> None:
     path = write(tmp_path, "[fluid]\nspacing = = 0.1\n")
     code, err = run_cli(capsys, tmp_path, ["run", str(path), "--no-render"])
