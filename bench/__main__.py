@@ -47,7 +47,7 @@ def scene_for(case: str, n: int):
     if case == "dam_break":
         dx = 0.05715 * math.sqrt(2.0 / n)  # column a x 2a
     else:
-        dx = math.sqrt(3.0 * 0.8 / n)  # channel 3 m x 0.8 m
+        dx = math.sqrt(3.0 * 1.2 / n)  # channel 3 m x 1.2 m
     return load_scene(path, [f"fluid.spacing={dx!r}", "render.enabled=false"])
 
 
