@@ -1,0 +1,41 @@
+"""The initial layout's geometry: Akinci volumes and the skin between metaballs."""
+
+import numpy as np
+import pytest
+
+from snake_taichi.kernels import sigma
+from snake_taichi.layout import akinci_volumes, skin_offsets
+
+
+@pytest.mark.parametrize("kernel", ["cubic", "wendland"])
+def test_banded_akinci_volumes_match_all_pairs(kernel: str) -> None:
+    # The band search along x must find every pair within the support 2h: compare
+    # with the sum over all pairs, with chunks small enough that bands overlap.
+    rng = np.random.default_rng(3)
+    h = 0.013
+    pts = rng.uniform(0.0, 0.2, size=(700, 2))
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2) / h
+    if kernel == "cubic":
+        f = np.where(d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0))
+    else:
+        f = np.clip(1 - 0.5 * d, 0, None) ** 4 * (1 + 2 * d)
+    want = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
+    got = akinci_volumes(pts, kernel, h, chunk=64)
+    assert np.allclose(got, want, rtol=1e-12)
+
+
+def test_skin_fills_the_crevices_only() -> None:
+    # Discs of radius 0.04 m, 0.082 m apart; samples dx/2 = 0.005 m apart to one
+    # support (0.026 m) below the hull. Every sample lies inside the hull, outside both
+    # discs and on both flanks. The crevices' area (2 x 0.43 R^2 at contact; they
+    # narrow fast, so one support deep holds nearly all of it) at dx/2 spacing holds
+    # about 2 x 6.9e-4 / 2.5e-5 ~ 55 samples (54 are made).
+    ra = rb = 0.04
+    length, dx = 0.082, 0.005
+    sq = skin_offsets(ra, rb, length, dx, 0.026)
+    s, q = sq[:, 0] * length, sq[:, 1]
+    assert np.all((sq[:, 0] > 0) & (sq[:, 0] < 1))
+    assert np.all(np.abs(q) < ra)  # inside the hull
+    assert np.all(np.hypot(s, q) >= ra) and np.all(np.hypot(s - length, q) >= rb)
+    assert np.sum(q > 0) == np.sum(q < 0)  # both flanks alike
+    assert 45 < len(sq) < 65
