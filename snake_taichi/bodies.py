@@ -222,7 +222,7 @@ class Bodies:
 
     @ti.func
     def _link(self, k):
-        """Link (k, next k): vector d, unit normal n (e rotated +90 deg) and its rate w."""
+        """Link (k, next k): d, unit normal n (d turned +90 deg), turn rate (d x dv)/|d|^2, dv."""
         d = self.X[self.next[k]] - self.X[k]
         dv = self.V[self.next[k]] - self.V[k]
         r2 = d.norm_sqr()

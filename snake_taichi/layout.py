@@ -256,7 +256,7 @@ def _chain_particles(
     if ch.body.skin:
         for k in range(len(ch.radii) - 1):
             a, b = ch.centres[k], ch.centres[k + 1]
-            e, n, length = _link_frame(a, b)
+            _, n, length = _link_frame(a, b)
             sq = skin_offsets(ch.radii[k], ch.radii[k + 1], length, bdx, der.support)
             x = a + sq[:, :1] * (b - a) + sq[:, 1:] * n
             link = np.full(len(sq), ball + k, dtype=np.int32)
