@@ -11,7 +11,7 @@ that sums are deterministic):
 - contact, a penalty k_c (R_k + R_j - d) on any overlapping metaball;
 - the gait, F = -A M omega^2 sin(omega t + theta_i) n (paper, section 3.2), with
   theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail, less
-  its net force and moment when it is internal (``_external_part``);
+  its net force and moment when it is internal (``_chain_net``);
 - gravity M g; reflecting walls act on the disc's rim, particle walls by penalty.
 """
 
@@ -21,7 +21,7 @@ import numpy as np
 import taichi as ti
 
 from .derived import SPRING_DT, Derived, spring_constants
-from .kernels import Kernel
+from .kernels import Kernel, shape_numpy, sigma
 from .layout import Chain, Layout, gait_amplitudes
 from .particles import BODY, FLUID, Particles
 from .schema import WALL_NAMES, Scene
@@ -37,15 +37,9 @@ def surface_kernel(kind: str, h: float, n: int) -> tuple[np.ndarray, np.ndarray]
     Phi(s) = int_{u > s} w1(u) du with the marginal w1(u) = int W(sqrt(u^2 + v^2)) dv, so
     Phi(-2h) = 1 (deep inside the solid), Phi(0) = 1/2, Phi(2h) = 0.
     """
-    from .kernels import sigma
-
     s = np.linspace(-2 * h, 2 * h, n)
     v = np.linspace(-2 * h, 2 * h, 2001)
-    q = np.sqrt(s[:, None] ** 2 + v[None, :] ** 2) / h
-    if kind == "cubic":
-        f = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0))
-    else:
-        f = np.clip(1 - 0.5 * q, 0, None) ** 4 * (1 + 2 * q)
+    f = shape_numpy(kind, np.sqrt(s[:, None] ** 2 + v[None, :] ** 2) / h)
     w1 = sigma(kind, 2) / h**2 * np.trapezoid(f, v, axis=1)
     tail = np.concatenate([[0.0], np.cumsum(0.5 * (w1[1:] + w1[:-1]) * np.diff(s))])
     phi = (tail[-1] - tail) / tail[-1]
@@ -84,6 +78,9 @@ class Bodies:
         self.Ff = f32v()  # fluid force, N
         self.Fa = f32v()  # actuation force, N
         self.power = ti.field(ti.f32, ())  # actuation power sum F_a . V, W
+        # --- internal gait: the chain's net acceleration, centre of mass and angular
+        # acceleration, at its first metaball (scratch, refreshed every step)
+        self._net_acc, self._net_com, self._net_alpha = f32v(), f32v(), f32s()
         # --- constants
         self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
         self.phase = f32s()  # gait phase theta_i, rad
@@ -408,33 +405,35 @@ class Bodies:
         return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * ramp * self._normal(k)
 
     @ti.func
-    def _external_part(self, k, t):
-        """The share of metaball k in the chain's net gait force and net gait moment.
+    def _chain_net(self, k0):
+        """The net gait force and moment of the chain that starts at metaball k0.
 
-        Internal actuation subtracts it: a uniform acceleration a = sum F / sum M and a
-        rigid angular acceleration alpha = tau / I about the centre of mass c (tau the
-        moment of the remaining forces, I = sum M |X - c|^2), so that the gait, like
-        muscles, exerts no net force and no net torque on the chain.
+        Stores the uniform acceleration a = sum F / sum M, the centre of mass c and
+        the rigid angular acceleration alpha = tau / I about c (tau the moment of the
+        forces less M a, I = sum M |X - c|^2) at k0. Internal actuation subtracts
+        M_i (a + alpha x r_i) from every metaball, so that the gait, like muscles,
+        exerts no net force and no net torque on the chain.
         """
         fsum, msum = ti.Vector.zero(ti.f32, self.dim), 0.0
         c = ti.Vector.zero(ti.f32, self.dim)
-        for j in range(self.first[k], self.last[k] + 1):
-            fsum += self._gait(j, t)
+        for j in range(k0, self.last[k0] + 1):
+            fsum += self.Fa[j]
             msum += self.M[j]
             c += self.M[j] * self.X[j]
         c /= msum
         acc = fsum / msum
         tau, inertia = 0.0, 0.0
-        for j in range(self.first[k], self.last[k] + 1):
+        for j in range(k0, self.last[k0] + 1):
             r = self.X[j] - c
-            g = self._gait(j, t) - self.M[j] * acc
+            g = self.Fa[j] - self.M[j] * acc
             tau += r[0] * g[1] - r[1] * g[0]
             inertia += self.M[j] * r.norm_sqr()
-        r = self.X[k] - c
         alpha = 0.0
         if inertia > 0.0:
             alpha = tau / inertia
-        return self.M[k] * (acc + alpha * ti.Vector([-r[1], r[0]]))
+        self._net_acc[k0] = acc
+        self._net_com[k0] = c
+        self._net_alpha[k0] = alpha
 
     @ti.func
     def _forces(self, t):
@@ -459,10 +458,16 @@ class Bodies:
             self.Ff[k] = f
             self.tau[k] = tau
         for k in range(self.n):
-            fa = self._gait(k, t)
+            self.Fa[k] = self._gait(k, t)
+        for k in range(self.n):
+            if self.internal[k] == 1 and k == self.first[k]:
+                self._chain_net(k)
+        for k in range(self.n):
             if self.internal[k] == 1:
-                fa -= self._external_part(k, t)
-            self.Fa[k] = fa
+                h = self.first[k]
+                r = self.X[k] - self._net_com[h]
+                rigid = self._net_acc[h] + self._net_alpha[h] * ti.Vector([-r[1], r[0]])
+                self.Fa[k] -= self.M[k] * rigid
         for k in range(self.n):
             f = self.Ff[k] + self.Fa[k] + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)
             if self.prev[k] >= 0:

@@ -10,6 +10,7 @@ Both kernels have compact support 2h.
 
 import math
 
+import numpy as np
 import taichi as ti
 
 SUPPORT = 2.0  # support radius in units of h, for both kernels
@@ -22,6 +23,15 @@ def sigma(kind: str, dim: int) -> float:
     """Normalisation constant sigma_d, so that W = sigma_d / h^d * f(r / h)."""
     table = _CUBIC_SIGMA if kind == "cubic" else _WENDLAND_SIGMA
     return table[dim]
+
+
+def shape_numpy(kind: str, q: np.ndarray) -> np.ndarray:
+    """The 2D/3D kernel shape f(q) of ``cubic_f`` / ``wendland_f`` on numpy arrays (set-up)."""
+    if kind == "cubic":
+        return np.where(
+            q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0)
+        )
+    return np.clip(1 - 0.5 * q, 0, None) ** 4 * (1 + 2 * q)
 
 
 @ti.func

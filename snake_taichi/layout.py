@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import body_radii
 from .derived import Derived
-from .kernels import sigma
+from .kernels import shape_numpy, sigma
 from .particles import BODY, FLUID, WALL
 from .schema import WALL_NAMES, Body, Scene
 
@@ -202,13 +202,7 @@ def akinci_volumes(points: np.ndarray, kernel: str, h: float, chunk: int = 512) 
         c = p[lo : lo + chunk]
         a = np.searchsorted(p[:, 0], c[0, 0] - 2 * h, side="left")
         b = np.searchsorted(p[:, 0], c[-1, 0] + 2 * h, side="right")
-        d = np.linalg.norm(c[:, None, :] - p[None, a:b, :], axis=2) / h
-        if kernel == "cubic":
-            f = np.where(
-                d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0)
-            )
-        else:
-            f = np.clip(1 - 0.5 * d, 0, None) ** 4 * (1 + 2 * d)
+        f = shape_numpy(kernel, np.linalg.norm(c[:, None, :] - p[None, a:b, :], axis=2) / h)
         vol[lo : lo + chunk] = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
     out = np.empty_like(vol)
     out[order] = vol

@@ -3,7 +3,8 @@
 All particles (fluid, wall, metaball boundary) share one set of fields so that one
 neighbour grid and one neighbour loop serve every interaction. The grid reorders the
 *sorted* fields by cell every step; per-particle constants that are never read in the
-inner loops (owner metaball, body-frame offset, skin link) are indexed by the original id ``pid``.
+inner loops (owner metaball, body-frame offset, skin link) are indexed by the original
+id ``pid``.
 """
 
 import numpy as np
@@ -36,9 +37,7 @@ class Particles:
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
         self.owner = ti.field(ti.i32, n)  # metaball of a disc's BODY particle, else -1
-        self.offset = ti.Vector.field(
-            dim, ti.f32, n
-        )  # disc: body-frame offset, m; skin: (sigma, q)
+        self.offset = ti.Vector.field(dim, ti.f32, n)  # disc offset, m; skin (sigma, q)
         self.link = ti.field(ti.i32, n)  # skin particle: first metaball of its link, else -1
         self.where = ti.field(ti.i32, n)  # current sorted index of each pid
         # --- scratch for the reorder
