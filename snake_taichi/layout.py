@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import body_radii
 from .derived import Derived
-from .kernels import shape_numpy, sigma
+from .kernels import SUPPORT, shape_numpy, sigma
 from .particles import BODY, FLUID, WALL
 from .schema import WALL_NAMES, Body, Scene
 
@@ -32,6 +32,12 @@ class Chain:
     mass: float  # mass of each metaball, kg
     tangent: np.ndarray  # (dim,) unit head direction
     body: Body
+
+    @property
+    def length(self) -> float:
+        """Body length L, head rim to tail rim at rest, m."""
+        ends = np.linalg.norm(self.centres[0] - self.centres[-1])
+        return float(ends + self.radii[0] + self.radii[-1])
 
 
 @dataclass
@@ -99,8 +105,15 @@ def estimate_counts(scene: Scene) -> dict[str, int]:
     inner = math.prod((dom.upper[a] - dom.lower[a]) / dx for a in range(dim))
     n_wall = total - inner
     n_body = 0.0
+    bdx, support = BOUNDARY_SPACING * dx, SUPPORT * scene.sph.h_factor * dx
     for body in scene.bodies:
-        n_body += sum(math.pi * (r / (BOUNDARY_SPACING * dx)) ** 2 for r in body_radii(body))
+        radii = body_radii(body)
+        n_body += sum(math.pi * (r / bdx) ** 2 for r in radii)
+        if body.skin:
+            n_body += sum(
+                len(skin_offsets(radii[k], radii[k + 1], body.spacing, bdx, support))
+                for k in range(body.count - 1)
+            )
     return {"fluid": int(n_fluid), "wall": int(n_wall), "body": int(n_body)}
 
 

@@ -37,13 +37,6 @@ def chain_slices(chains: list[Chain]) -> list[slice]:
     return out
 
 
-def body_length(chain: Chain) -> float:
-    """Head rim to tail rim at rest, m."""
-    return float(
-        np.linalg.norm(chain.centres[0] - chain.centres[-1]) + chain.radii[0] + chain.radii[-1]
-    )
-
-
 def thrust_row(t: float, mb: dict[str, np.ndarray], sl: slice) -> list[float]:
     """One thrust.csv row for the chain ``sl``: t, fluid force, COM, COM velocity, power."""
     m = mb["M"][sl]
@@ -93,7 +86,7 @@ def summary(
     if win.sum() < 2:
         return out
     tw = t[win]
-    length = body_length(chain)
+    length = chain.length
     u = float((along[win][-1] - along[win][0]) / (tw[-1] - tw[0]))
     out["mean_speed"] = u
     out["mean_force_x"] = float(np.mean(thrust["fx"][win]))

@@ -1,10 +1,13 @@
-"""The initial layout's geometry: Akinci volumes and the skin between metaballs."""
+"""The initial layout's geometry: Akinci volumes, the skin between metaballs, counts."""
 
 import numpy as np
 import pytest
+from conftest import preset
 
+from snake_taichi.derived import derive
 from snake_taichi.kernels import sigma
-from snake_taichi.layout import akinci_volumes, skin_offsets
+from snake_taichi.layout import akinci_volumes, build_layout, estimate_counts, skin_offsets
+from snake_taichi.particles import BODY, FLUID, WALL
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "wendland"])
@@ -39,3 +42,18 @@ def test_skin_fills_the_crevices_only() -> None:
     assert np.all(np.hypot(s, q) >= ra) and np.all(np.hypot(s - length, q) >= rb)
     assert np.sum(q > 0) == np.sum(q < 0)  # both flanks alike
     assert 45 < len(sq) < 65
+
+
+@pytest.mark.parametrize("skin", [False, True])
+def test_count_estimate_matches_the_layout(skin: bool) -> None:
+    # `snake-taichi check` and the memory guard size a run from estimate_counts,
+    # before any array exists. Discs are estimated by area (pi R^2 / (dx/2)^2, a few
+    # % above the rings actually laid), fluid without the body's hole (0.5 m^2 of
+    # 3.6), and the skin exactly: each kind within 10% of the layout.
+    scene = preset("sea_snake_hd", bodies__0__skin=skin)
+    lay = build_layout(scene, derive(scene))
+    est = estimate_counts(scene)
+    for kind, name in ((FLUID, "fluid"), (WALL, "wall"), (BODY, "body")):
+        assert est[name] == pytest.approx(int(np.sum(lay.kind == kind)), rel=0.1)
+    bare = estimate_counts(preset("sea_snake_hd", bodies__0__skin=False))["body"]
+    assert est["body"] - bare == np.sum(lay.link >= 0)  # the skin, exactly (0 without)
