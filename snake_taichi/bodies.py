@@ -7,11 +7,15 @@ that sums are deterministic):
   torque), plus its share of the skin particles on its two links (see ``_skin_share``);
   kernel mode sums the paper-style kernel pair forces (see ``kernel_accel``);
 - springs to its chain neighbours, F = k (d - L0) e + c ((v_j - v_k) . e) e;
-- bending, an angular spring E = kb theta^2 / 2 on the turning angle of each joint;
+- bending, an angular spring E = kb (theta - theta*)^2 / 2 on the turning angle of
+  each joint (theta* = 0 but in curvature mode);
 - contact, a penalty k_c (R_k + R_j - d) on any overlapping metaball;
-- the gait, F = -A M omega^2 sin(omega t + theta_i) n (paper, section 3.2), with
-  theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail, less
-  its net force and moment when it is internal (``_chain_net``);
+- the gait, in force mode F = -A M omega^2 sin(omega t + theta_i) n (paper, section
+  3.2), with theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the
+  tail, less its net force and moment when it is internal (``_chain_net``); in
+  curvature mode the bending springs are the muscles: joint i's rest angle is
+  kappa_i ds sin(omega t + theta_i), plus the heading hold's turning curvature
+  (``_rest_angle``), so the gait is internal by construction;
 - gravity M g; reflecting walls act on the disc's rim, particle walls by penalty.
 """
 
@@ -22,7 +26,7 @@ import taichi as ti
 
 from .derived import SPRING_DT, Derived, spring_constants
 from .kernels import Kernel, shape_numpy, sigma
-from .layout import Chain, Layout, gait_amplitudes
+from .layout import Chain, Layout, gait_amplitudes, gait_envelope
 from .particles import BODY, FLUID, Particles
 from .schema import WALL_NAMES, Scene
 
@@ -81,10 +85,18 @@ class Bodies:
         # --- internal gait: the chain's net acceleration, centre of mass and angular
         # acceleration, at its first metaball (scratch, refreshed every step)
         self._net_acc, self._net_com, self._net_alpha = f32v(), f32v(), f32s()
+        self.bend0 = f32s()  # curvature gait: rest turning angle of joint k now, rad
+        self.hbar = f32v()  # heading hold: low-passed unit heading, at the first metaball
+        self.hcross = f32s()  # heading hold: centre of mass's offset from its line, m
         # --- constants
         self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
         self.phase = f32s()  # gait phase theta_i, rad
         self.amp, self.w = f32s(), f32s()  # gait amplitude A, m; omega, rad/s
+        self.cmode = i32s()  # 1: curvature gait, 0: the paper's force gait
+        self.kappa = f32s()  # curvature gait: amplitude at joint k, 1/m
+        self.hgain, self.htarget = f32s(), f32s()  # heading hold: 1/(m rad); target, rad
+        self.hcap = f32s()  # heading hold: largest turning curvature 1/L, 1/m
+        self.hline = f32v()  # heading hold: the line's origin, the starting centre of mass
         self.ramp = f32s()  # ramp-up time, s (0 = none)
         self.ks, self.cs, self.kb = f32s(), f32s(), f32s()  # N/m, N s/m, N m/rad
         self.rest = f32s()  # rest distance to the next metaball, m
@@ -118,8 +130,8 @@ class Bodies:
         cols: dict[str, list] = {
             k: []
             for k in (
-                "X V M I R phase amp w ramp ks cs kb rest prev next first last internal follow "
-                "nfix kmode bp_lo bp_hi sk_lo sk_hi"
+                "X V M I R phase amp w cmode kappa hgain htarget hcap hline hbar ramp ks cs kb "
+                "rest prev next first last internal follow nfix kmode bp_lo bp_hi sk_lo sk_hi"
             ).split()
         }
         k0 = 0
@@ -132,9 +144,15 @@ class Bodies:
             ks = b.stiffness if b.stiffness > 0 else ks
             cs = b.damping if b.damping > 0 else cs
             omega_max = max(omega_max, math.sqrt(2 * CONTACT_FACTOR * ks / ch.mass))
+            # a joint's angular spring acts on three metaballs, with |grad theta| up to
+            # 2 / ds on the middle one: omega^2 <= kb (1 + 4 + 1) / (M ds^2)
+            omega_max = max(omega_max, math.sqrt(6 * b.bending / ch.mass) / b.spacing)
             t = ch.tangent
             nfix = np.array([-t[1], t[0]])
             amps = gait_amplitudes(b)
+            curv = g.curvature * gait_envelope(b)
+            curving = g.mode == "curvature"
+            target = math.atan2(t[1], t[0]) + g.heading
             for i in range(nb):
                 k = k0 + i
                 theta = -i * g.phase_lag
@@ -146,8 +164,15 @@ class Bodies:
                 cols["I"].append(0.5 * ch.mass * ch.radii[i] ** 2)
                 cols["R"].append(ch.radii[i])
                 cols["phase"].append(theta)
-                cols["amp"].append(amps[i])
+                cols["amp"].append(0.0 if curving else amps[i])
                 cols["w"].append(w)
+                cols["cmode"].append(int(curving))
+                cols["kappa"].append(curv[i] if curving else 0.0)
+                cols["hgain"].append(g.heading_gain)
+                cols["htarget"].append(target)
+                cols["hcap"].append(1.0 / ch.length)
+                cols["hline"].append(ch.centres.mean(axis=0))
+                cols["hbar"].append(t)
                 ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
                 cols["ramp"].append(ramp)
                 cols["ks"].append(ks)
@@ -158,7 +183,7 @@ class Bodies:
                 cols["next"].append(k + 1 if i < nb - 1 else -1)
                 cols["first"].append(k0)
                 cols["last"].append(k0 + nb - 1)
-                cols["internal"].append(int(g.internal))
+                cols["internal"].append(int(g.internal and not curving))
                 cols["follow"].append(int(g.direction == "normal"))
                 cols["nfix"].append(nfix)
                 cols["kmode"].append(int(b.coupling == "kernel"))
@@ -216,6 +241,28 @@ class Bodies:
                     if self.X[k][a] > self.upper[a] - r:
                         self.X[k][a] = 2.0 * (self.upper[a] - r) - self.X[k][a]
                         self.V[k][a] = -ti.abs(self.V[k][a])
+        for k in range(self.n):
+            if self.hgain[k] > 0.0 and k == self.first[k]:
+                # first-order low-pass, time constant half a gait period: the hold
+                # sees the swimming direction, and the body's swing (+-10 deg on the
+                # HD snake) is cut to +-3 deg
+                rate = ti.min(dt * self.w[k] / math.pi, 1.0)
+                self.hbar[k] += rate * (self._heading(k) - self.hbar[k])
+                c = ti.Vector.zero(ti.f32, self.dim)
+                for j in range(k, self.last[k] + 1):
+                    c += self.X[j]
+                c = c / (self.last[k] - k + 1) - self.hline[k]
+                a = self.htarget[k]
+                self.hcross[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
+
+    @ti.func
+    def _heading(self, k0):
+        """Unit heading of the chain that starts at k0: its mean link direction, tail to head."""
+        s = ti.Vector.zero(ti.f32, self.dim)
+        for j in range(k0, self.last[k0]):
+            d = self.X[j] - self.X[j + 1]
+            s += d / ti.max(d.norm(), 1e-12)
+        return s / ti.max(s.norm(), 1e-12)
 
     @ti.func
     def _link(self, k):
@@ -381,7 +428,7 @@ class Bodies:
                 grad = -pu - pw
             elif k == c:
                 grad = pw
-            f = -self.kb[j] * theta * grad
+            f = -self.kb[j] * (theta - self.bend0[j]) * grad
         return f
 
     @ti.func
@@ -396,13 +443,44 @@ class Bodies:
         return n
 
     @ti.func
-    def _gait(self, k, t: ti.f32):
-        """The paper's harmonic force on metaball k at time t (with the optional ramp)."""
-        s = ti.sin(self.w[k] * t + self.phase[k])
+    def _ramp(self, k, t: ti.f32) -> ti.f32:
+        """Smooth start of the gait, (1 - cos(pi t / T)) / 2 for t < T; 1 without a ramp."""
         ramp = 1.0
         if self.ramp[k] > 0.0 and t < self.ramp[k]:
             ramp = 0.5 * (1.0 - ti.cos(math.pi * t / self.ramp[k]))
-        return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * ramp * self._normal(k)
+        return ramp
+
+    @ti.func
+    def _gait(self, k, t: ti.f32):
+        """The paper's harmonic force on metaball k at time t (zero in curvature mode)."""
+        s = ti.sin(self.w[k] * t + self.phase[k]) * self._ramp(k, t)
+        return -self.amp[k] * self.M[k] * self.w[k] * self.w[k] * s * self._normal(k)
+
+    @ti.func
+    def _rest_angle(self, j, t: ti.f32) -> ti.f32:
+        """Curvature gait: the rest turning angle of joint j at time t, rad.
+
+        theta*_j = ds (kappa_j sin(omega t + theta_j) ramp + kappa_h): the midline
+        curvature wave of Gazzola et al. (2011) at the joints, running from head to
+        tail like the force gait's, plus the heading hold's
+        turning curvature kappa_h = clamp(g e, -1/L, 1/L): at most a turning circle of
+        one body length's radius, a fraction of the gait's own curvature. The error
+        e = psi - psi_t + atan(d / L) of the low-passed heading psi steers onto the
+        line through the starting centre of mass at the heading psi_t (line-of-sight
+        guidance, lookahead L; d the centre's offset to the line's left), so a
+        swimmer that crabs is brought back onto its course. A positive kappa_h bends
+        the body counter-clockwise from head to tail, so the head, swimming along
+        that arc, turns clockwise.
+        """
+        kap = self.kappa[j] * ti.sin(self.w[j] * t + self.phase[j]) * self._ramp(j, t)
+        if self.hgain[j] > 0.0:
+            h0 = self.first[j]
+            h = self.hbar[h0]
+            d = self.hcross[h0] * self.hcap[j]  # offset in body lengths
+            e = ti.atan2(h[1], h[0]) - self.htarget[j] + ti.atan2(d, 1.0)
+            e -= 2.0 * math.pi * ti.round(e / (2.0 * math.pi))
+            kap += ti.math.clamp(self.hgain[j] * e, -self.hcap[j], self.hcap[j])
+        return kap * self.rest[j]
 
     @ti.func
     def _chain_net(self, k0):
@@ -459,6 +537,8 @@ class Bodies:
             self.tau[k] = tau
         for k in range(self.n):
             self.Fa[k] = self._gait(k, t)
+            if self.cmode[k] == 1:
+                self.bend0[k] = self._rest_angle(k, t)
         for k in range(self.n):
             if self.internal[k] == 1 and k == self.first[k]:
                 self._chain_net(k)
@@ -469,13 +549,17 @@ class Bodies:
                 rigid = self._net_acc[h] + self._net_alpha[h] * ti.Vector([-r[1], r[0]])
                 self.Fa[k] -= self.M[k] * rigid
         for k in range(self.n):
-            f = self.Ff[k] + self.Fa[k] + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)
+            bend = ti.Vector.zero(ti.f32, self.dim)
+            for j in range(ti.max(self.first[k], k - 1), ti.min(self.last[k], k + 1) + 1):
+                bend += self._bend(j, k)
+            if self.cmode[k] == 1:  # the bending springs are the muscles
+                self.Fa[k] = bend
+                bend = ti.Vector.zero(ti.f32, self.dim)
+            f = self.Ff[k] + self.Fa[k] + bend + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)
             if self.prev[k] >= 0:
                 f += self._spring(k, self.prev[k], self.rest[self.prev[k]])
             if self.next[k] >= 0:
                 f += self._spring(k, self.next[k], self.rest[k])
-            for j in range(ti.max(self.first[k], k - 1), ti.min(self.last[k], k + 1) + 1):
-                f += self._bend(j, k)
             for j in range(self.n):
                 if j != k:
                     d = self.X[k] - self.X[j]

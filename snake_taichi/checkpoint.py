@@ -20,7 +20,7 @@ __all__ = ["FILENAME", "SimulationError", "load", "save", "snapshot_arrays"]
 
 FILENAME = "checkpoint.npz"
 _PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
-_BODY_FIELDS = ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")
+_BODY_FIELDS = ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa", "hbar")
 
 
 def snapshot_arrays(sim: Simulation) -> dict[str, np.ndarray]:

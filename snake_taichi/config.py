@@ -300,6 +300,7 @@ def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
             f"{key}.skin",
             'got true with coupling = "kernel"; allowed: false, or true with coupling = "boundary"',
         )
+    _check_gait(body, key, source)
     radii = body_radii(body)
     for j in range(body.count - 1):
         if body.spacing < radii[j] + radii[j + 1]:
@@ -333,6 +334,38 @@ def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
                     f"({cx:g}, {cy:g}) with radius {r:g} leaves the domain or overlaps a wall; "
                     f"allowed: every metaball inside {list(dom.lower)}..{list(dom.upper)}",
                 )
+
+
+def _check_gait(body: Body, key: str, source: str) -> None:
+    g = body.gait
+    if g.mode == "force":
+        if g.heading_gain > 0:
+            _fail(
+                source,
+                f"{key}.gait.heading_gain",
+                f'got {g.heading_gain:g} with mode = "force"; allowed: 0, or any value '
+                'with mode = "curvature"',
+            )
+        return
+    if body.count < 3:
+        _fail(
+            source,
+            f"{key}.count",
+            f'got {body.count} with gait.mode = "curvature"; allowed: >= 3 (a joint '
+            "needs two links)",
+        )
+    if body.bending <= 0:
+        _fail(
+            source,
+            f"{key}.bending",
+            'got 0 with gait.mode = "curvature"; allowed: > 0 N m/rad (the muscles\' stiffness)',
+        )
+    if g.start != "ramp":
+        _fail(
+            source,
+            f"{key}.gait.start",
+            f'got "{g.start}" with mode = "curvature"; allowed: "ramp" (the body starts straight)',
+        )
 
 
 # ---------------------------------------------------------------- writing TOML

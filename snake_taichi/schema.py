@@ -106,18 +106,39 @@ class Time:
 
 @dataclass(frozen=True)
 class Gait:
-    """The paper's harmonic transverse force F_i = -A m w^2 sin(w t + theta_i)."""
+    """The undulation: the paper's harmonic transverse force F_i = -A m w^2 sin(w t + theta_i)
+    (mode "force"), or a travelling wave of joint curvature (mode "curvature")."""
 
-    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A (at the tail)")
+    mode: str = spec("force", choices=("force", "curvature"), doc="what the gait drives")
+    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A (at the tail; force mode)")
+    curvature: float = spec(
+        0.0, unit="1/m", ge=0.0, doc="curvature amplitude kappa at the tail (curvature mode)"
+    )
     head_amplitude: float = spec(
-        1.0, ge=0.0, doc="A at the head as a fraction of A; linear from head to tail"
+        1.0, ge=0.0, doc="A (or kappa) at the head as a fraction; linear from head to tail"
     )
     frequency: float = spec(1.0, unit="Hz", ge=0.0, doc="f; omega = 2 pi f")
     phase_lag: float = spec(0.5235987755982988, unit="rad", doc="theta_i = -i * phase_lag")
-    direction: str = spec("fixed", choices=("fixed", "normal"), doc="transverse direction")
-    internal: bool = spec(False, doc="remove the chain mean so actuation sums to zero")
+    direction: str = spec(
+        "fixed", choices=("fixed", "normal"), doc="transverse direction (force mode)"
+    )
+    internal: bool = spec(
+        False, doc="remove the chain's net force and torque (force mode; curvature is internal)"
+    )
     start: str = spec("velocity", choices=("velocity", "ramp"), doc="initial condition")
     ramp_cycles: float = spec(1.0, gt=0.0, doc="ramp-up length in cycles (start = ramp)")
+    heading_gain: float = spec(
+        0.0,
+        unit="1/(m rad)",
+        ge=0.0,
+        doc="curvature mode: turning curvature per rad of course error; 0 = no heading hold",
+    )
+    heading: float = spec(
+        0.0,
+        unit="rad",
+        doc="course to hold, counter-clockwise from the body's direction, along the line "
+        "through the starting centre of mass",
+    )
 
 
 @dataclass(frozen=True)

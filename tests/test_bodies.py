@@ -1,4 +1,4 @@
-"""Metaball chains: the gait in vacuum, momentum, buoyancy, swimming, no overlap."""
+"""Metaball chains: the gaits in vacuum, momentum, buoyancy, swimming, steering, no overlap."""
 
 import math
 
@@ -9,6 +9,7 @@ from conftest import preset, scene_from
 
 from snake_taichi.layout import Chain, in_skin_hull
 from snake_taichi.particles import FLUID
+from snake_taichi.schema import Scene
 from snake_taichi.simulation import Simulation
 
 
@@ -74,23 +75,77 @@ def test_vacuum_gait_envelope_grows_towards_the_tail() -> None:
         assert math.hypot(coef[0], coef[1]) == pytest.approx(want, rel=0.05, abs=0.01 * amp)
 
 
-@pytest.mark.parametrize("internal", [False, True])
-def test_internal_gait_exerts_no_net_force_or_torque(internal: bool) -> None:
+def joint_angles(X: np.ndarray) -> np.ndarray:
+    """Turning angle at each interior metaball, counter-clockwise from head to tail."""
+    u, w = X[1:-1] - X[:-2], X[2:] - X[1:-1]
+    return np.arctan2(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0], (u * w).sum(axis=1))
+
+
+def test_vacuum_curvature_gait_is_the_prescribed_wave() -> None:
+    # The 13-metaball HD body in vacuum with stiff muscles (kb = 5000 N m/rad): each
+    # joint's angle follows kappa_j ds sin(omega t - j lag), kappa_j growing linearly
+    # from 0.5 kappa at the head to kappa at the tail. The muscle's tracking error is
+    # the chain's inertial moment over kb: ~ M (A w^2) L^2 / kb ~ 1% of the angle, so
+    # 3% on the amplitude and 0.03 rad on the phase.
+    scene = preset(
+        "sea_snake_hd",
+        fluid__enabled=False,
+        bodies__0__bending=5000.0,
+        bodies__0__gait__mode="curvature",
+        bodies__0__gait__curvature=3.0,
+        bodies__0__gait__head_amplitude=0.5,
+        render__enabled=False,
+    )
+    body = scene.bodies[0]
+    g, n, ds = body.gait, body.count, body.spacing
+    sim = Simulation(scene)
+    ts, angles = [], []
+    while sim.t < 4.0:
+        sim.step()
+        sim.check()
+        if sim.steps % 10 == 0 and sim.t > 2.0:  # after the one-cycle ramp and its transient
+            ts.append(sim.t)
+            angles.append(joint_angles(sim.metaballs()["X"]))
+    t, theta = np.asarray(ts), np.asarray(angles)
+    w = 2 * math.pi * g.frequency
+    basis = np.stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)], axis=1)
+    phases = []
+    for j in range(1, n - 1):
+        coef, *_ = np.linalg.lstsq(basis, theta[:, j - 1], rcond=None)
+        want = g.curvature * (0.5 + 0.5 * j / (n - 1)) * ds
+        assert math.hypot(coef[0], coef[1]) == pytest.approx(want, rel=0.03)
+        assert abs(coef[2]) < 0.03 * want  # no mean bend
+        phases.append(math.atan2(coef[1], coef[0]))
+        # sin(w t + theta_j) has phase theta_j = -j lag
+        assert (phases[-1] + j * g.phase_lag + math.pi) % (2 * math.pi) - math.pi == (
+            pytest.approx(0.0, abs=0.03)
+        )
+
+
+@pytest.mark.parametrize(
+    "mode, internal", [("force", False), ("force", True), ("curvature", False)]
+)
+def test_internal_gait_exerts_no_net_force_or_torque(mode: str, internal: bool) -> None:
     # In vacuum, from rest (ramp start): springs, bending and an internal gait are all
     # internal forces, so the chain's momentum and its angular momentum about the
     # centre of mass stay zero. The paper's gait (internal = false) has a net force
-    # and moment, which the check must see. The domain is tall so that no wall is hit.
+    # and moment, which the check must see. The curvature gait bends the joints through
+    # the angular springs, internal by construction; its 0.5/m over 0.45 m links is a
+    # 0.23 rad joint swing, the force gait's order. The domain is tall so that no wall
+    # is hit.
     scene = preset(
         "metaballs_vacuum",
         domain__upper=[10.0, 4.0],
         bodies__0__head=[6.0, 2.0],
-        bodies__0__bending=50.0,
+        bodies__0__bending=50.0 if mode == "force" else 2e4,
+        bodies__0__gait__mode=mode,
+        bodies__0__gait__curvature=0.5,
         bodies__0__gait__internal=internal,
         bodies__0__gait__start="ramp",
     )
     sim = Simulation(scene)
     scale = 5 * 1e4 * 0.08 * 2 * math.pi * 1.0  # n M A omega, the gait's momentum scale
-    worst_p, worst_l = 0.0, 0.0
+    worst_p, worst_l, swing = 0.0, 0.0, 0.0
     while sim.t < 3.0:
         sim.step()
         sim.check()
@@ -100,7 +155,9 @@ def test_internal_gait_exerts_no_net_force_or_torque(internal: bool) -> None:
         worst_p = max(worst_p, np.abs((m * V).sum(axis=0)).max() / scale)
         lz = np.sum(m[:, 0] * (r[:, 0] * V[:, 1] - r[:, 1] * V[:, 0]))
         worst_l = max(worst_l, abs(lz) / (scale * 0.9))  # 0.9 m: half the chain
-    if internal:
+        swing = max(swing, np.abs(joint_angles(X)).max())
+    assert swing > 0.1  # the chain undulates (0.15 rad is a 3 cm wave on 0.45 m links)
+    if internal or mode == "curvature":
         assert worst_p < 1e-4 and worst_l < 1e-4
     else:
         assert worst_p > 0.01 and worst_l > 0.01
@@ -363,3 +420,73 @@ def test_snake_swims_head_first(coupling: str) -> None:
     # is small (mm/s); we test its sign against the ~1e-5 m noise of the COM.
     assert x1 - x0 > 1e-3
     assert coupling == "kernel" or inside_checks > 10
+
+
+def small_swimmer(gain: float, heading: float) -> Scene:
+    """Seven metaballs with the curvature gait (one wavelength on the body) in a
+    periodic 1.6 m x 1.2 m box, 4 fluid particles across a metaball (5,113 in all)."""
+    n = 7
+    data = {
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [1.6, 1.2],
+            "walls": {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+        },
+        "fluid": {"spacing": 0.02},
+        "sph": {
+            "reference_speed": 0.6,
+            "alpha": 0.02,
+            "viscosity": 2e-4,
+            "background_pressure": 2500.0,
+        },
+        "bodies": [
+            {
+                "count": n,
+                "radius": [0.04],
+                "mass": 5.0265,
+                "head": [1.1, 0.6],
+                "spacing": 0.082,
+                "stiffness": 5e4,
+                "bending": 500.0,
+                "skin": True,
+                "gait": {
+                    "mode": "curvature",
+                    "curvature": 6.0,
+                    "head_amplitude": 0.5,
+                    "phase_lag": 2 * math.pi / (n - 1),
+                    "start": "ramp",
+                    "heading_gain": gain,
+                    "heading": heading,
+                },
+            }
+        ],
+        "render": {"enabled": False},
+    }
+    return scene_from(data)
+
+
+@pytest.mark.parametrize("gain, heading", [(0.0, 0.6), (3.0, 0.6), (3.0, -0.6)])
+def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
+    # The swimmer (U ~ 0.05 m/s here) swims straight on its own. Told to hold a heading
+    # 0.6 rad to either side, the hold bends the body by the largest turning curvature
+    # 1/L = 1.75/m (error x gain = 1.8/m), and the swimmer turns along that arc at
+    # ~U/L ~ 0.09 rad/s: ~0.2 rad in the 2 s after the one-cycle ramp. The test asks
+    # for half that, on the right side, and the straight swimmer for under 0.05 rad.
+    sim = Simulation(small_swimmer(gain, heading))
+    ts, hs = [], []
+    while sim.t < 3.0:
+        sim.step()
+        sim.check()
+        if sim.steps % 20 == 0:
+            X = sim.metaballs()["X"]
+            d = X[:-1] - X[1:]
+            s = (d / np.linalg.norm(d, axis=1)[:, None]).sum(axis=0)
+            ts.append(sim.t)
+            hs.append(math.atan2(s[1], s[0]))
+    t, h = np.asarray(ts), np.asarray(hs)
+    last = h[t > 2.5].mean()  # the heading over the last half cycle
+    if gain == 0.0:
+        assert abs(last) < 0.05
+    else:
+        assert math.copysign(1.0, heading) * last > 0.1
+        assert h[(t > 1.5) & (t <= 2.0)].mean() * heading > 0  # turning since the ramp

@@ -98,6 +98,24 @@ def test_skin_needs_boundary_coupling(capsys, tmp_path) -> None:
     assert_one_line(err, "bodies.0.skin", 'coupling = "boundary"')
 
 
+@pytest.mark.parametrize(
+    "sets, key, allowed",
+    [
+        # the curvature gait's muscles are the bending springs
+        (["bodies.0.gait.mode=curvature", "bodies.0.gait.start=ramp"], "bodies.0.bending", "> 0"),
+        # the body starts straight, so only a ramped start is defined
+        (["bodies.0.gait.mode=curvature", "bodies.0.bending=5"], "bodies.0.gait.start", "ramp"),
+        # the heading hold turns the body by bending it: curvature mode only
+        (["bodies.0.gait.heading_gain=1"], "bodies.0.gait.heading_gain", 'mode = "curvature"'),
+    ],
+)
+def test_curvature_gait_needs_its_muscles(capsys, tmp_path, sets, key, allowed) -> None:
+    args = ["run", str(SEA_SNAKE), "--no-render"]
+    code, err = run_cli(capsys, tmp_path, [*args, *(a for s in sets for a in ("--set", s))])
+    assert code == 2
+    assert_one_line(err, key, allowed)
+
+
 def test_malformed_toml(capsys, tmp_path) -> None:
     path = write(tmp_path, "[fluid]\nspacing = = 0.1\n")
     code, err = run_cli(capsys, tmp_path, ["run", str(path), "--no-render"])
