@@ -256,6 +256,16 @@ class Bodies:
                 self.hcross[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
 
     @ti.func
+    def centre_x(self) -> ti.f32:
+        """x of the first chain's centre of mass, m (unwrapped)."""
+        c, m = 0.0, 0.0
+        ti.loop_config(serialize=True)
+        for j in range(self.last[0] + 1):
+            c += self.M[j] * self.X[j][0]
+            m += self.M[j]
+        return c / m
+
+    @ti.func
     def _heading(self, k0):
         """Unit heading of the chain that starts at k0: its mean link direction, tail to head."""
         s = ti.Vector.zero(ti.f32, self.dim)

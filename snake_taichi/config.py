@@ -253,6 +253,32 @@ def check_scene(scene: Scene, source: str) -> None:
         _fail(source, "render.range", f"got {[lo, hi]}; allowed: [low, high] with high > low")
     for i, body in enumerate(scene.bodies):
         _check_body(scene, body, f"bodies.{i}", source)
+    if dom.sponge.length > 0:
+        _check_sponge(scene, source)
+
+
+def _check_sponge(scene: Scene, source: str) -> None:
+    dom, key = scene.domain, "domain.sponge.length"
+    if dom.walls.x_min != "periodic" or not scene.bodies:
+        _fail(
+            source,
+            key,
+            f"got {dom.sponge.length:g} m; allowed: 0, or a length with x periodic and a "
+            "body (the band stays opposite bodies.0)",
+        )
+    from .layout import chain_centres
+
+    c = chain_centres(scene.bodies[0])
+    r = body_radii(scene.bodies[0])
+    body = math.dist(c[0], c[-1]) + r[0] + r[-1]
+    room = dom.upper[0] - dom.lower[0] - body
+    if dom.sponge.length >= room:
+        _fail(
+            source,
+            key,
+            f"got {dom.sponge.length:g} m; allowed: < {room:g} m (the channel less the "
+            "body's length, so the band never reaches the body)",
+        )
 
 
 def body_radii(body: Body) -> tuple[float, ...]:

@@ -46,12 +46,22 @@ class Walls:
 
 
 @dataclass(frozen=True)
+class Sponge:
+    """An absorbing band of a channel periodic along x, kept opposite the first body, where
+    the fluid's velocity relaxes to rest: the swimmer's wake does not come round again."""
+
+    length: float = spec(0.0, unit="m", ge=0.0, doc="width of the band along x; 0 = none")
+    time: float = spec(0.2, unit="s", gt=0.0, doc="relaxation time at the band's centre")
+
+
+@dataclass(frozen=True)
 class Domain:
     """The rectangular field [lower, upper]; its length sets the dimension (2 or 3)."""
 
     lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3))
     upper: tuple[float, ...] = spec((10.0, 1.0), unit="m", length=(2, 3))
     walls: Walls = field(default_factory=Walls)
+    sponge: Sponge = field(default_factory=Sponge)
 
 
 @dataclass(frozen=True)

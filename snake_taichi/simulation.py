@@ -185,7 +185,10 @@ class Simulation:
     @ti.kernel
     def _finish_kernel(self, dt: ti.f32, damp: ti.f32):
         """Step 4: half kick (none for dt = 0), then the health numbers."""
-        self.integrator.kick(0.5 * dt, damp)
+        centre = 0.0
+        if ti.static(self.integrator.sponge):
+            centre = self.bodies.centre_x()
+        self.integrator.kick(0.5 * dt, damp, centre, dt)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
         self._measure_stage()

@@ -116,6 +116,22 @@ def test_curvature_gait_needs_its_muscles(capsys, tmp_path, sets, key, allowed) 
     assert_one_line(err, key, allowed)
 
 
+@pytest.mark.parametrize(
+    "scene, length, allowed",
+    [
+        # the band follows a body along a periodic x axis
+        ("sea_snake", 1.0, "x periodic"),
+        # 3 m channel less the 1.06 m body: a longer band would reach the body
+        ("sea_snake_hd", 2.0, "< 1.936 m"),
+    ],
+)
+def test_sponge_needs_a_periodic_channel_with_room(capsys, tmp_path, scene, length, allowed):
+    args = ["run", str(SCENES / f"{scene}.toml"), "--no-render"]
+    code, err = run_cli(capsys, tmp_path, [*args, "--set", f"domain.sponge.length={length}"])
+    assert code == 2
+    assert_one_line(err, "domain.sponge.length", allowed)
+
+
 def test_malformed_toml(capsys, tmp_path) -> None:
     path = write(tmp_path, "[fluid]\nspacing = = 0.1\n")
     code, err = run_cli(capsys, tmp_path, ["run", str(path), "--no-render"])

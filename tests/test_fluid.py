@@ -131,3 +131,37 @@ def test_fluid_box_stays_inside_field() -> None:
     assert x[:, 0].min() >= 0.0 and x[:, 0].max() <= 10.0
     assert x[:, 1].min() >= 0.0 and x[:, 1].max() <= 1.0
     assert sim.totals()["mass"] == pytest.approx(1000 * 10.0)
+
+
+def test_sponge_relaxes_the_fluid_opposite_the_swimmer() -> None:
+    # The HD channel (3 m periodic along x) at dx = 0.02 with a 1 m sponge and a tiny
+    # relaxation time, so one step shows the band: uniform flow at 0.1 m/s, whose
+    # accelerations vanish away from the body and the walls, leaves the step with
+    # v = 0.1 / (1 + dt r(s)), r = (1 - |s| / 0.5 m)^2 / tau, s measured from the
+    # point half a channel from the body's centre of mass (x = 1.508 + 1.5, wrapped
+    # to 0.008), and untouched within 0.5 m of the centre of mass.
+    tau = 1e-3
+    scene = preset(
+        "sea_snake_hd",
+        fluid__spacing=0.02,
+        domain__sponge__length=1.0,
+        domain__sponge__time=tau,
+        render__enabled=False,
+    )
+    sim = Simulation(scene)
+    fluid = sim.ps.kind.to_numpy() == FLUID
+    v = sim.ps.v.to_numpy()
+    v[fluid] = (0.1, 0.0)
+    sim.ps.v.from_numpy(v)
+    centre = float(np.average(sim.metaballs()["X"][:, 0], weights=sim.metaballs()["M"]))
+    sim.step()
+    x, v = sim.ps.x.to_numpy(), sim.ps.v.to_numpy()
+    far = fluid & (np.abs(x[:, 1] - 0.6) > 0.15) & (x[:, 1] > 0.1) & (x[:, 1] < 1.1)
+    s = x[:, 0] - centre - 1.5
+    s -= 3.0 * np.round(s / 3.0)
+    u = np.clip(1.0 - np.abs(s) / 0.5, 0.0, None)
+    want = 0.1 / (1.0 + sim.dt * u**2 / tau)
+    assert np.sum(far & (u > 0.5)) > 100  # the band's core is sampled
+    assert np.allclose(v[far, 0], want[far], rtol=1e-3, atol=1e-6)
+    near = far & (np.abs(x[:, 0] - centre) < 0.5)
+    assert np.allclose(v[near, 0], 0.1, rtol=1e-4)
