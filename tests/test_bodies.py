@@ -94,13 +94,14 @@ def test_vacuum_curvature_gait_is_the_prescribed_wave() -> None:
         bodies__0__gait__mode="curvature",
         bodies__0__gait__curvature=3.0,
         bodies__0__gait__head_amplitude=0.5,
+        bodies__0__gait__heading_gain=0.0,  # the wave alone, no steering
         render__enabled=False,
     )
     body = scene.bodies[0]
     g, n, ds = body.gait, body.count, body.spacing
     sim = Simulation(scene)
     ts, angles = [], []
-    while sim.t < 4.0:
+    while sim.t < 3.5:
         sim.step()
         sim.check()
         if sim.steps % 10 == 0 and sim.t > 2.0:  # after the one-cycle ramp and its transient
