@@ -153,6 +153,7 @@ class Bodies:
             curv = g.curvature * gait_envelope(b)
             curving = g.mode == "curvature"
             target = math.atan2(t[1], t[0]) + g.heading
+            hcap, hline = 1.0 / ch.length, ch.centres.mean(axis=0)
             for i in range(nb):
                 k = k0 + i
                 theta = -i * g.phase_lag
@@ -170,8 +171,8 @@ class Bodies:
                 cols["kappa"].append(curv[i] if curving else 0.0)
                 cols["hgain"].append(g.heading_gain)
                 cols["htarget"].append(target)
-                cols["hcap"].append(1.0 / ch.length)
-                cols["hline"].append(ch.centres.mean(axis=0))
+                cols["hcap"].append(hcap)
+                cols["hline"].append(hline)
                 cols["hbar"].append(t)
                 ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
                 cols["ramp"].append(ramp)

@@ -266,12 +266,9 @@ def _check_sponge(scene: Scene, source: str) -> None:
             f"got {dom.sponge.length:g} m; allowed: 0, or a length with x periodic and a "
             "body (the band stays opposite bodies.0)",
         )
-    from .layout import chain_centres
+    from .layout import body_length
 
-    c = chain_centres(scene.bodies[0])
-    r = body_radii(scene.bodies[0])
-    body = math.dist(c[0], c[-1]) + r[0] + r[-1]
-    room = dom.upper[0] - dom.lower[0] - body
+    room = dom.upper[0] - dom.lower[0] - body_length(scene.bodies[0])
     if dom.sponge.length >= room:
         _fail(
             source,

@@ -161,6 +161,11 @@ def _chain(body: Body, particle_mass: float) -> Chain:
     )
 
 
+def body_length(body: Body) -> float:
+    """Body length L of the chain that ``body`` starts as (``Chain.length``), m."""
+    return _chain(body, 0.0).length
+
+
 def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
     """Boundary-particle offsets filling a disc of ``radius`` to ``depth`` below its surface.
 
