@@ -47,13 +47,18 @@ def test_hydrostatic_tank() -> None:
     assert sim.totals()["mass"] == mass0  # particle masses: conserved exactly
     # Kinetic energy decays towards zero: the start-up transient (the lattice is a few
     # per cent out of discrete balance) dies out within 0.5 s, and what WCSPH keeps
-    # afterwards are spurious currents well under 2% of the wave speed sqrt(g H),
-    # i.e. under 1e-6 of the potential energy scale M g H.
+    # afterwards are spurious currents well under 2% of the wave speed sqrt(g H).
+    # After ~0.6 s the square lattice slips along the diagonal from the bottom corners
+    # (a square lattice under pressure is not the particles' stable arrangement) and
+    # the currents saturate at KE = 0.92e-6 to 1.02e-6 M g H, depending on rounding
+    # alone (neighbour order, list skin 0 / 0.1 / 0.2): v_rms ~ 0.14% of sqrt(g H).
+    # 2e-6 M g H (v_rms < 0.2% of sqrt(g H)) bounds that; a wrong wall force or
+    # an unstable step gives orders of magnitude more.
     t = np.asarray([e[0] for e in energy[1:]])
     ke = np.asarray([e[1] for e in energy[1:]])
     assert ke[(t > 0.4) & (t < 0.5)].max() < 0.5 * ke[t < 0.1].max()
     mgh = mass0 * 9.81 * 0.4
-    assert ke.max() < 1e-6 * mgh
+    assert ke.max() < 2e-6 * mgh
     assert vmax < 0.02 * math.sqrt(9.81 * 0.4)
     prof = hydrostatic_profile(scene, x, p, kind, sim.der.rho0)
     interior = prof[(prof[:, 1] > 3 * scene.fluid.spacing)]  # below the kernel-truncated top rows
