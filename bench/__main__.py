@@ -31,6 +31,7 @@ FIELDS = (
     "ms_per_step",
     "particle_steps_per_s",
     "stages_ms",
+    "rebuild_every",
     "cold_compile_s",
     "warm_compile_s",
     "peak_rss_mb",
@@ -68,18 +69,24 @@ def child(
     sim.step()
     ti.sync()
     compile_s = time.perf_counter() - t0
-    times = []
+    times, rebuilds = [], []
     for _ in range(blocks):
+        r0 = sim.grid.rebuilds
         ti.sync()
         t = time.perf_counter()
         for _ in range(block_steps):
             sim.step()
         ti.sync()
         times.append((time.perf_counter() - t) / block_steps)
+        rebuilds.append(sim.grid.rebuilds - r0)
         sim.check()
-    times.sort()
-    ms = 1e3 * times[len(times) // 2]
     stages = stage_breakdown(sim, block_steps)
+    # the neighbour lists rebuild every few steps: take each block's time without its
+    # rebuilds, the median of those, and add the rebuilds' mean share back
+    rebuild_ms, steps = stages["neighbour_grid"], blocks * block_steps
+    pairs = zip(times, rebuilds, strict=True)
+    clean = sorted(1e3 * t - r * rebuild_ms / block_steps for t, r in pairs)
+    ms = clean[len(clean) // 2] + rebuild_ms * sum(rebuilds) / steps
     render_ms = render_cost(sim) if render else None
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     fields = field_bytes(sim)
@@ -94,6 +101,7 @@ def child(
         "ms_per_step": ms,
         "particle_steps_per_s": sim.n_fluid / (ms / 1e3),
         "stages_ms": stages,
+        "rebuild_every": steps / sum(rebuilds) if sum(rebuilds) else None,
         "compile_s": compile_s,
         "peak_rss_mb": rss / 2**20,
         "bytes_per_particle": fields / sim.ps.n,
@@ -121,12 +129,6 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
     b = sim.bodies
 
     @ti.kernel
-    def neighbour_grid():
-        if ti.static(b.active):
-            b.place_particles()
-        sim.grid.rebuild_stage()
-
-    @ti.kernel
     def density():
         sim.fluid.update_density(0.0)
 
@@ -139,9 +141,9 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
         if ti.static(b.active):
             b.update_forces(t)
 
-    calls = {  # the step's own first and last kernels; its forces kernel split in four
+    calls = {  # the step's own kernels, its forces kernel split in three
         "kick_drift": lambda: sim._drift_kernel(1e-9),
-        "neighbour_grid": neighbour_grid,
+        "neighbour_grid": sim._rebuild_kernel,
         "density": density,
         "forces": forces,
         "bodies": lambda: bodies(sim.t),
@@ -216,18 +218,19 @@ def run_child(
 
 def markdown(rows: list[dict]) -> str:
     head = (
-        "| case | N fluid | threads | Mparticle-steps/s | ms/step | grid | density | forces "
-        "| bodies | other | cold / warm compile s | peak MB | B/particle | render ms |"
+        "| case | N fluid | threads | Mparticle-steps/s | ms/step | rebuild (every) | density "
+        "| forces | bodies | other | cold / warm compile s | peak MB | B/particle | render ms |"
     )
     lines = [head, "|" + "---|" * 14]
     for r in rows:
         s = r["stages_ms"]
         other = s["kick_drift"] + s["kick_checks"]
         render = f"{r['render_ms_per_frame']:.1f}" if r["render_ms_per_frame"] else "-"
+        every = f"{r['rebuild_every']:.0f}" if r["rebuild_every"] else "-"
         lines.append(
             f"| {r['case']} | {r['n_fluid']} | {r['threads']} | "
             f"{r['particle_steps_per_s'] / 1e6:.2f} | {r['ms_per_step']:.2f} | "
-            f"{s['neighbour_grid']:.2f} | {s['density']:.2f} | {s['forces']:.2f} | "
+            f"{s['neighbour_grid']:.2f} ({every}) | {s['density']:.2f} | {s['forces']:.2f} | "
             f"{s['bodies']:.2f} | {other:.2f} | {r['cold_compile_s']:.1f} / "
             f"{r['warm_compile_s']:.1f} | {r['peak_rss_mb']:.0f} | "
             f"{r['bytes_per_particle']:.0f} | {render} |"

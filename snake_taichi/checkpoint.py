@@ -40,6 +40,7 @@ def save(sim: Simulation, path: Path, **extra: Any) -> None:
     data: dict[str, Any] = {f"ps_{k}": getattr(sim.ps, k).to_numpy() for k in _PARTICLE_FIELDS}
     if sim.bodies.active:
         data.update({f"b_{k}": getattr(sim.bodies, k).to_numpy() for k in _BODY_FIELDS})
+    data["grid_x_ref"] = sim.grid.x_ref.to_numpy()
     s = sim.stats
     data.update(
         t=np.float64(sim.t),
@@ -64,6 +65,11 @@ def load(sim: Simulation, path: Path) -> dict[str, Any]:
         if sim.bodies.active:
             for k in _BODY_FIELDS:
                 getattr(sim.bodies, k).from_numpy(data[f"b_{k}"])
+        if "grid_x_ref" in data.files:
+            sim.grid.x_ref.from_numpy(data["grid_x_ref"])
+            sim.grid.rebuild_at_reference()
+        else:  # written before the neighbour lists: rebuild them on the next step
+            sim.state_changed()
         sim.t = float(data["t"])
         sim.steps = int(data["steps"])
         sim.dt = float(data["dt"])
@@ -72,5 +78,5 @@ def load(sim: Simulation, path: Path) -> dict[str, Any]:
         return {
             k: data[k].item()
             for k in data.files
-            if k not in known and not k.startswith(("ps_", "b_"))
+            if k not in known and not k.startswith(("ps_", "b_", "grid_"))
         }

@@ -89,12 +89,11 @@ class FluidModel:
     @ti.func
     def _wall_task(self, i, j, rij, r, acc: ti.template()):
         ps = self.ps
-        if ps.kind[j] == FLUID:
-            w = self.W.w(r)
-            acc[0] += ps.p[j] * w + ps.rho[j] * self.g_vec().dot(rij) * w
-            acc[1] += w
-            for a in ti.static(range(self.dim)):
-                acc[2 + a] += ps.v[j][a] * w
+        w = ti.select(ps.kind[j] == FLUID, self.W.w(r), 0.0)
+        acc[0] += ps.p[j] * w + ps.rho[j] * self.g_vec().dot(rij) * w
+        acc[1] += w
+        for a in ti.static(range(self.dim)):
+            acc[2 + a] += ps.v[j][a] * w
 
     @ti.func
     def update_density(self, dt):
@@ -124,7 +123,8 @@ class FluidModel:
                         rho += solid
                     ps.rho[i] = rho
                 ps.p[i] = self.pressure(ps.rho[i])
-                ps.pr[i] = ps.p[i] / (ps.rho[i] * ps.rho[i])
+                ps.irho[i] = 1.0 / ps.rho[i]
+                ps.pr[i] = ps.p[i] * ps.irho[i] * ps.irho[i]
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -138,44 +138,45 @@ class FluidModel:
                     p = ti.max(p, 0.0)
                 ps.p[i] = p
                 ps.rho[i] = self.density_of(p)
-                ps.pr[i] = p / (ps.rho[i] * ps.rho[i])
+                ps.irho[i] = 1.0 / ps.rho[i]
+                ps.pr[i] = p * ps.irho[i] * ps.irho[i]
                 ps.vw[i] = vw
 
     # ------------------------------------------------------------ forces
     @ti.func
     def pair_accel(self, i, j, rij, r):
-        """Acceleration of fluid particle i due to particle j (any kind), m/s^2."""
+        """Acceleration of fluid particle i due to particle j (any kind), m/s^2.
+
+        Branch-free (kinds chosen with selects), so that the neighbour loop vectorises;
+        zero for j = i and outside the support, where grad W vanishes.
+        """
         ps = self.ps
-        res = ti.Vector.zero(ti.f32, self.dim)
-        if j != i:
-            gw = self.W.grad(rij, r)
-            rho_i, p_i = ps.rho[i], ps.p[i]
-            kj = ps.kind[j]
-            rho_j, vj = ps.rho[j], ps.v[j]
-            pterm = ps.pr[i] + ps.pr[j]  # p_i / rho_i^2 + p_j / rho_j^2
-            viscous = True
-            if kj == WALL:
-                vj = ps.vw[j]
-                if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
-                    viscous = False
-            elif kj == BODY:  # P_b = P_i, rho_b = rho_i mirrored onto the boundary (Akinci 2012);
-                # a boundary pushes, never pulls: tension is not mirrored
-                rho_j = rho_i
-                pterm = 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i)
-            mj = ps.mass[j]
-            res = -mj * pterm * gw
-            if viscous:
-                vij = ps.v[i] - vj
-                vr = vij.dot(rij)
-                inv_r2e = 1.0 / (r * r + self.eta2)
-                if ti.static(self.alpha > 0.0):
-                    if vr < 0.0:
-                        mu = self.h * vr * inv_r2e
-                        pi_ij = -self.alpha * self.c0 * mu / (0.5 * (rho_i + rho_j))
-                        res += -mj * pi_ij * gw
-                if ti.static(self.nu > 0.0):
-                    coef = self.nu * (rho_i + rho_j) / (rho_i * rho_j)
-                    res += mj * coef * rij.dot(gw) * inv_r2e * vij
+        rho_i, p_i = ps.rho[i], ps.p[i]
+        kj = ps.kind[j]
+        body = kj == BODY
+        # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
+        # pushes, never pulls: tension is not mirrored
+        rho_j = ti.select(body, rho_i, ps.rho[j])
+        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + ps.pr[j])
+        # one division for 1/r, 1/(r^2 + eta^2) and 1/(rho_i + rho_j)
+        rs, s2, rsum = ti.max(r, self.W.r_min), r * r + self.eta2, rho_i + rho_j
+        inv = 1.0 / (rs * s2 * rsum)
+        gw = (self.W.dw(r) * inv * s2 * rsum) * rij
+        inv_r2e = inv * rs * rsum
+        mj = ps.mass[j]
+        res = -mj * pterm * gw
+        vj = ti.select(kj == WALL, ps.vw[j], ps.v[j])
+        vij = ps.v[i] - vj
+        visc = mj
+        if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
+            visc = ti.select(kj == WALL, 0.0, mj)
+        if ti.static(self.alpha > 0.0):
+            mu = self.h * ti.min(vij.dot(rij), 0.0) * inv_r2e
+            pi_ij = -self.alpha * self.c0 * mu * 2.0 * (inv * rs * s2)  # / mean density
+            res += -visc * pi_ij * gw
+        if ti.static(self.nu > 0.0):
+            coef = self.nu * rsum * ps.irho[i] * ti.select(body, ps.irho[i], ps.irho[j])
+            res += visc * coef * rij.dot(gw) * inv_r2e * vij
         return res
 
     @ti.func
@@ -185,18 +186,18 @@ class FluidModel:
     @ti.func
     def _continuity_task(self, i, j, rij, r, acc: ti.template()):
         ps = self.ps
-        if j != i:
-            gw = self.W.grad(rij, r)
-            vj = ps.v[j]
-            if ps.kind[j] == WALL:
-                vj = ti.Vector.zero(ti.f32, self.dim)
-            acc += ps.mass[j] * (ps.v[i] - vj).dot(gw)
-            if ti.static(self.delta > 0.0):
-                if ps.kind[j] == FLUID:
-                    # diffuse only the departure from hydrostatics (Fourtakas et al. 2019)
-                    drho = ps.rho[i] - ps.rho[j] - self.hydro * rij.dot(self.g_vec())
-                    psi = 2.0 * drho * rij.dot(gw) / (r * r + self.eta2)
-                    acc += self.delta * self.h * self.c0 * psi * ps.mass[j] / ps.rho[j]
+        kj = ps.kind[j]
+        vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), ps.v[j])
+        rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, ps.rho[j]
+        inv = 1.0 / (rs * s2 * rho_j)  # one division for 1/r, 1/(r^2 + eta^2) and 1/rho_j
+        gw = (self.W.dw(r) * inv * s2 * rho_j) * rij
+        acc += ps.mass[j] * (ps.v[i] - vj).dot(gw)
+        if ti.static(self.delta > 0.0):
+            # diffuse only the departure from hydrostatics (Fourtakas et al. 2019)
+            drho = ps.rho[i] - rho_j - self.hydro * rij.dot(self.g_vec())
+            psi = 2.0 * drho * rij.dot(gw) * (inv * rs * rho_j)
+            share = self.delta * self.h * self.c0 * psi * ps.mass[j] * (inv * rs * s2)
+            acc += ti.select(kj == FLUID, share, 0.0)
 
     @ti.func
     def _reaction_task(self, b, i, rbi, r, acc: ti.template()):

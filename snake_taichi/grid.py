@@ -1,33 +1,46 @@
-"""Uniform-grid neighbour search, rebuilt every step (counting sort by cell).
+"""Neighbour search: a uniform grid (counting sort by cell) and Verlet neighbour lists.
 
-Steps (all on ``ti.cpu`` too): count particles per cell with atomics, an exclusive
+Rebuild (all on ``ti.cpu`` too): count particles per cell with atomics, an exclusive
 prefix sum written by hand (Taichi's ``PrefixSumExecutor`` is GPU-only), a scatter
 into cell order, a stable insertion sort by ``pid`` inside each cell (so that the
-order, and every floating-point sum over neighbours, is deterministic), and a
-reorder of the particle fields.
+order, and every floating-point sum over neighbours, is deterministic), a reorder of
+the particle fields, and a list per particle of the particles within the list radius
+r_l = (1 + skin) * support, in stencil order.
 
-Cells are half a kernel support wide along axis 0 and one support along the others
-(h x 2h for support 2h), numbered with axis 0 fastest. The cells a particle's
-neighbours can sit in are then rows of 5 consecutive cells along axis 0, and each row
-is one contiguous range of sorted particles: 3 ranges in 2D, 9 in 3D. Narrow cells
-scan 5/6 of the area that square cells would (30 h^2 instead of 36 h^2 in 2D), and
-walking whole rows removes the per-cell loop overhead. Periodic axes wrap with a
-shift vector (a row that wraps along axis 0 splits into up to three ranges).
+Cells are r_l/2 wide along axis 0 and r_l along the others (for r_l = 2h: h x 2h),
+numbered with axis 0 fastest. The cells a particle's neighbours can sit in are then
+rows of 5 consecutive cells along axis 0, and each row is one contiguous range of
+sorted particles: 3 ranges in 2D, 9 in 3D. Narrow cells scan 5/6 of the area that
+square cells would, and walking whole rows removes the per-cell loop overhead.
+Periodic axes wrap the stencil (a row that wraps along axis 0 splits into up to three
+ranges), and pairs are measured by their nearest periodic image.
+
+The lists stay valid while no particle has moved more than skin * support / 2 since
+the rebuild (Verlet 1967): a pair now within the support was then within r_l. The
+step measures that displacement (:meth:`Grid.displacement_stage`) and rebuilds only
+when it is exceeded, so the sort, the reorder and the list build run every few
+steps, and the pair loops walk short lists without a data-dependent branch, which
+LLVM vectorises.
 """
 
 import math
 
 import taichi as ti
 
-from .particles import Particles
+from .particles import FLUID, Particles
 
 SCAN_BLOCK = 1024  # cells per block of the two-level prefix sum
-ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells are support/2)
+ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells are r_l/2)
+MOVED_BLOCK = 1024  # particles per block of the displacement reduction
 
 
 @ti.data_oriented
 class Grid:
-    """Cells of size >= ``support`` covering ``[lower, upper]``."""
+    """Cells and neighbour lists for kernel support ``support`` on ``[lower, upper]``.
+
+    ``skin`` widens the list radius to (1 + skin) * support; ``cap`` is the list length
+    per particle (a particle with more neighbours walks the grid instead).
+    """
 
     def __init__(
         self,
@@ -36,28 +49,43 @@ class Grid:
         upper: tuple[float, ...],
         support: float,
         periodic: tuple[bool, ...],
+        skin: float = 0.0,
+        cap: int = 64,
     ) -> None:
-        dim = particles.dim
+        dim, n = particles.dim, particles.n
         self.ps, self.dim = particles, dim
-        width = [support / ROW_REACH] + [support] * (dim - 1)
+        reach = support * (1.0 + skin)  # list radius r_l, m
+        width = [reach / ROW_REACH] + [reach] * (dim - 1)
         self.shape = tuple(max(1, int((upper[a] - lower[a]) / width[a])) for a in range(dim))
         for a in range(dim):
-            if periodic[a] and (upper[a] - lower[a]) < 3 * support:
-                raise ValueError(f"periodic axis {a} must be at least 3 kernel supports long")
+            if periodic[a] and (upper[a] - lower[a]) < 3 * reach:
+                raise ValueError(
+                    f"periodic axis {a} must be at least 3 list radii long "
+                    f"(kernel support plus skin, {3 * reach:.4g} m)"
+                )
         self.lower = tuple(float(v) for v in lower)
         self.length = tuple(float(upper[a] - lower[a]) for a in range(dim))
         self.size = tuple(self.length[a] / self.shape[a] for a in range(dim))
         self.periodic = tuple(bool(p) for p in periodic)
         self.n_rows = 3 ** (dim - 1)  # stencil rows (row_range)
-        self.support2 = float(support) ** 2
+        self.reach2 = float(reach) ** 2
+        self.half_skin = 0.5 * skin * support  # displacement that invalidates the lists, m
+        self.cap = int(cap)
         self.n_cells = math.prod(self.shape)
         self.n_blocks = (self.n_cells + SCAN_BLOCK - 1) // SCAN_BLOCK
         self.count = ti.field(ti.i32, self.n_cells)  # particles in each cell
         self.start = ti.field(ti.i32, self.n_cells)  # first sorted index of each cell
         self._fill = ti.field(ti.i32, self.n_cells)
         self._block = ti.field(ti.i32, self.n_blocks)
-        self._cell = ti.field(ti.i32, particles.n)
-        self.order = ti.field(ti.i32, particles.n)
+        self._cell = ti.field(ti.i32, n)
+        self.order = ti.field(ti.i32, n)
+        self.stride = self.cap + 1  # list slots per particle: cap, and one the build spills into
+        self.nbr = ti.field(ti.i32, n * self.stride)  # neighbour lists
+        self.n_nbr = ti.field(ti.i32, n)  # list length (> cap: the list overflowed)
+        self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
+        self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
+        self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
+        self.rebuilds = 0  # rebuilds so far (counted by the caller)
 
     @ti.func
     def cell_of(self, x):
@@ -77,14 +105,14 @@ class Grid:
         return idx
 
     @ti.func
-    def sort(self):
-        """Counting sort by cell into ``order`` (stable by pid inside each cell)."""
+    def sort(self, x: ti.template()):
+        """Counting sort of positions ``x`` by cell into ``order`` (stable by pid in a cell)."""
         ps = self.ps
         for c in range(self.n_cells):
             self.count[c] = 0
             self._fill[c] = 0
         for i in range(ps.n):
-            c = self.flat(self.cell_of(ps.x[i]))
+            c = self.flat(self.cell_of(x[i]))
             self._cell[i] = c
             ti.atomic_add(self.count[c], 1)
         # exclusive prefix sum in two levels: block sums, serial scan of blocks, fill
@@ -121,38 +149,97 @@ class Grid:
 
     @ti.func
     def rebuild_stage(self):
-        """Sort particles by cell and reorder the particle fields."""
-        self.sort()
+        """Sort particles by cell, reorder the particle fields and rebuild the lists."""
+        self.sort(self.ps.x)
         self.ps.permute(self.order)
+        self.build_lists(self.ps.x)
 
     @ti.kernel
     def rebuild(self):
         """:meth:`rebuild_stage` as a kernel of its own."""
         self.rebuild_stage()
 
+    @ti.kernel
+    def rebuild_at_reference(self):
+        """Cells and lists as the last rebuild left them, from the restored ``x_ref``.
+
+        The particles are still in the order that rebuild sorted them into, so the
+        sort is the identity and the lists come out the same: a resumed run then
+        rebuilds on the same steps as an uninterrupted one.
+        """
+        self.sort(self.x_ref)
+        self.build_lists(self.x_ref)
+        self.displacement_stage()
+
+    @ti.func
+    def build_lists(self, x: ti.template()):
+        """Each particle's list: the particles within r_l of it at positions ``x``, in
+        stencil order (walls and boundary particles list fluid only: their passes need
+        nothing else); ``x_ref`` = ``x``."""
+        ps = self.ps
+        self.overflowed[None] = 0
+        for i in range(ps.n):
+            xi = x[i]
+            ci = self.cell_of(xi)
+            base, cnt = i * self.stride, 0
+            fluid_i = ps.kind[i] == FLUID
+            for s in range(self.n_rows):
+                for part in range(self.n_parts(ci)):
+                    j0, j1 = self.row_range(ci, s, part)
+                    for j in range(j0, j1):
+                        rij = self.nearest_image(xi - x[j])
+                        # branch-free compaction: always store, advance only when inside
+                        self.nbr[base + ti.min(cnt, self.cap)] = j
+                        near = rij.norm_sqr() < self.reach2
+                        cnt += ti.select(near and (fluid_i or ps.kind[j] == FLUID), 1, 0)
+            self.n_nbr[i] = cnt
+            self.x_ref[i] = xi
+            if cnt > self.cap:
+                ti.atomic_add(self.overflowed[None], 1)
+
+    @ti.func
+    def nearest_image(self, d):
+        """d with each periodic component wrapped into [-L/2, L/2]."""
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                # floor(s + 1/2), not round(s): LLVM lowers round to a libm call per
+                # pair, floor to one (vectorisable) instruction
+                d[a] -= self.length[a] * ti.floor(d[a] * (1.0 / self.length[a]) + 0.5)
+        return d
+
+    @ti.func
+    def displacement_stage(self):
+        """``moved``: the largest displacement of any particle since the last rebuild."""
+        ps = self.ps
+        self.moved[None] = 0.0
+        for blk in range((ps.n + MOVED_BLOCK - 1) // MOVED_BLOCK):
+            d2 = 0.0
+            for i in range(blk * MOVED_BLOCK, ti.min((blk + 1) * MOVED_BLOCK, ps.n)):
+                d2 = ti.max(d2, self.nearest_image(ps.x[i] - self.x_ref[i]).norm_sqr())
+            ti.atomic_max(self.moved[None], ti.sqrt(d2))
+
+    def needs_rebuild(self) -> bool:
+        """Whether some particle moved far enough to invalidate the lists (syncs)."""
+        return bool(self.moved[None] > self.half_skin)
+
     @ti.func
     def row_range(self, ci, s, part):
-        """Sorted-index range [j0, j1) and periodic shift of stencil row ``s`` around cell ci.
+        """Sorted-index range [j0, j1) of stencil row ``s`` around cell ci.
 
         Rows are numbered 0 .. ``n_rows`` - 1. Each spans cells ci[0] +- ROW_REACH along
-        axis 0 and offsets axes 1..d-1 by -1, 0 or +1. ``part`` 0 is the row's in-grid
-        stretch; on a periodic axis 0, parts 1 and 2 are the stretches that wrap past the
-        low and the high end (empty unless the row crosses that end).
+        axis 0 and offsets axes 1..d-1 by -1, 0 or +1 (wrapped on periodic axes). ``part``
+        0 is the row's in-grid stretch; on a periodic axis 0, parts 1 and 2 are the
+        stretches that wrap past the low and the high end (empty unless the row crosses
+        that end). Pairs across a periodic face are then measured by nearest image.
         """
         code = s
         cj = ci
-        shift = ti.Vector.zero(ti.f32, self.dim)
         ok = True
         for a in ti.static(range(1, self.dim)):
             cj[a] = ci[a] + code % 3 - 1
             code //= 3
             if ti.static(self.periodic[a]):
-                if cj[a] < 0:
-                    cj[a] += self.shape[a]
-                    shift[a] = -self.length[a]
-                elif cj[a] >= self.shape[a]:
-                    cj[a] -= self.shape[a]
-                    shift[a] = self.length[a]
+                cj[a] = (cj[a] + self.shape[a]) % self.shape[a]
             elif cj[a] < 0 or cj[a] >= self.shape[a]:
                 ok = False
         lo, hi = ci[0] - ROW_REACH, ci[0] + ROW_REACH
@@ -161,10 +248,8 @@ class Grid:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
         elif part == 1:
             lo, hi = lo + n0, n0 - 1
-            shift[0] = -self.length[0]
         else:
             lo, hi = 0, hi - n0
-            shift[0] = self.length[0]
         j0, j1 = 0, 0
         if ok and lo <= hi:
             cj[0] = lo
@@ -172,27 +257,55 @@ class Grid:
             cj[0] = hi
             c = self.flat(cj)
             j1 = self.start[c] + self.count[c]
-        return j0, j1, shift
+        return j0, j1
 
     @ti.func
-    def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc)`` for every j within the support of i (i included).
+    def n_parts(self, ci):
+        """Stretches per stencil row: 3 where the rows wrap around a periodic axis 0."""
+        parts = 1
+        if ti.static(self.periodic[0]):
+            if ci[0] < ROW_REACH or ci[0] >= self.shape[0] - ROW_REACH:
+                parts = 3
+        return parts
 
-        ``rij = x_i - x_j`` uses the nearest periodic image. The stencil is walked as
-        contiguous row ranges of the sorted particles (:meth:`row_range`).
+    @ti.func
+    def walk(self, i, task: ti.template(), acc: ti.template()):
+        """Call ``task(i, j, rij, r, acc)`` for the j within r_l of i, walking the cells.
+
+        ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
+        hold the particles where they were at the rebuild; every j within the kernel
+        support of i now was within support + skin * support / 2 < r_l of x_i then, so
+        the stencil around i's current cell still finds it.
         """
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
-        parts = 1
-        if ti.static(self.periodic[0]):
-            if ci[0] < ROW_REACH or ci[0] >= self.shape[0] - ROW_REACH:
-                parts = 3  # the rows wrap around axis 0
         for s in range(self.n_rows):
-            for part in range(parts):
-                j0, j1, shift = self.row_range(ci, s, part)
+            for part in range(self.n_parts(ci)):
+                j0, j1 = self.row_range(ci, s, part)
                 for j in range(j0, j1):
-                    rij = xi - ps.x[j] - shift
+                    rij = self.nearest_image(xi - ps.x[j])
                     r2 = rij.norm_sqr()
-                    if r2 < self.support2:
+                    if r2 < self.reach2:
                         task(i, j, rij, ti.sqrt(r2), acc)
+
+    @ti.func
+    def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
+        """Call ``task(i, j, rij, r, acc)`` for every j in i's list (i included).
+
+        The list holds every particle within the kernel support of i and some up to
+        r_l away: tasks must vanish beyond the support, as kernel-weighted sums do.
+        ``rij = x_i - x_j`` uses the nearest periodic image. The loop has no branch, so
+        LLVM vectorises it (8 neighbours per iteration, gathered). A particle whose list
+        overflowed walks the grid instead.
+        """
+        if self.n_nbr[i] > self.cap:
+            self.walk(i, task, acc)
+        else:
+            ps = self.ps
+            xi = ps.x[i]
+            base = i * self.stride
+            for k in range(self.n_nbr[i]):
+                j = self.nbr[base + k]
+                rij = self.nearest_image(xi - ps.x[j])
+                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc)

@@ -37,50 +37,38 @@ def shape_numpy(kind: str, q: np.ndarray) -> np.ndarray:
 @ti.func
 def cubic_f(q: ti.f32) -> ti.f32:
     """M4 shape f(q), q = r / h."""
-    res = 0.0
-    if q < 1.0:
-        res = 1.0 - 1.5 * q * q + 0.75 * q * q * q
-    elif q < 2.0:
-        t = 2.0 - q
-        res = 0.25 * t * t * t
-    return res
+    a, b = ti.max(2.0 - q, 0.0), ti.max(1.0 - q, 0.0)
+    return 0.25 * a * a * a - b * b * b
 
 
 @ti.func
 def cubic_df(q: ti.f32) -> ti.f32:
     """df/dq of the M4 shape."""
-    res = 0.0
-    if q < 1.0:
-        res = -3.0 * q + 2.25 * q * q
-    elif q < 2.0:
-        t = 2.0 - q
-        res = -0.75 * t * t
-    return res
+    a, b = ti.max(2.0 - q, 0.0), ti.max(1.0 - q, 0.0)
+    return 3.0 * b * b - 0.75 * a * a
 
 
 @ti.func
 def wendland_f(q: ti.f32, dim: ti.template()) -> ti.f32:
     """Wendland C2 shape on support 2h (C2 in 2D/3D, its 1D analogue in 1D)."""
+    t = ti.max(1.0 - 0.5 * q, 0.0)
     res = 0.0
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        if ti.static(dim == 1):
-            res = t * t * t * (1.0 + 1.5 * q)
-        else:
-            res = t * t * t * t * (1.0 + 2.0 * q)
+    if ti.static(dim == 1):
+        res = t * t * t * (1.0 + 1.5 * q)
+    else:
+        res = t * t * t * t * (1.0 + 2.0 * q)
     return res
 
 
 @ti.func
 def wendland_df(q: ti.f32, dim: ti.template()) -> ti.f32:
     """df/dq of the Wendland C2 shape."""
+    t = ti.max(1.0 - 0.5 * q, 0.0)
     res = 0.0
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        if ti.static(dim == 1):
-            res = -3.0 * q * t * t
-        else:
-            res = -5.0 * q * t * t * t
+    if ti.static(dim == 1):
+        res = -3.0 * q * t * t
+    else:
+        res = -5.0 * q * t * t * t
     return res
 
 
@@ -96,6 +84,7 @@ class Kernel:
         self.norm = self.sigma / h**dim
         self.grad_norm = self.norm / h
         self.support = SUPPORT * h
+        self.r_min = 1e-12 * h  # below this r is treated as 0 (grad W = 0)
 
     @ti.func
     def w(self, r: ti.f32) -> ti.f32:
@@ -109,15 +98,17 @@ class Kernel:
         return res
 
     @ti.func
-    def grad(self, rij, r: ti.f32):
-        """grad_i W at the fluid's smoothing length, for rij = x_i - x_j of length r."""
+    def dw(self, r: ti.f32) -> ti.f32:
+        """dW/dr at the fluid's smoothing length (zero at r = 0 and beyond the support)."""
         q = r / self.h
         df = 0.0
         if ti.static(self.kind == "cubic"):
             df = cubic_df(q)
         else:
             df = wendland_df(q, self.dim)
-        res = ti.Vector.zero(ti.f32, self.dim)
-        if r > 1e-12 * self.h:
-            res = (self.grad_norm * df / r) * rij
-        return res
+        return self.grad_norm * df
+
+    @ti.func
+    def grad(self, rij, r: ti.f32):
+        """grad_i W at the fluid's smoothing length, for rij = x_i - x_j of length r."""
+        return (self.dw(r) / ti.max(r, self.r_min)) * rij

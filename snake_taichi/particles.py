@@ -33,6 +33,7 @@ class Particles:
         self.drho = ti.field(ti.f32, n)  # density rate (continuity), kg/m^dim/s
         self.p = ti.field(ti.f32, n)  # pressure, Pa
         self.pr = ti.field(ti.f32, n)  # p / rho^2, the pressure force's per-particle term
+        self.irho = ti.field(ti.f32, n)  # 1 / rho, m^dim/kg
         self.vw = ti.Vector.field(dim, ti.f32, n)  # wall velocity seen by viscosity, m/s
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
@@ -64,6 +65,7 @@ class Particles:
         self.drho.fill(0.0)
         self.p.fill(0.0)
         self.pr.fill(0.0)
+        self.irho.fill(0.0)
         self.vw.fill(0.0)
         self.fb.fill(0.0)
 

@@ -101,6 +101,9 @@ class SPH:
     background_pressure: float = spec(
         0.0, unit="Pa", ge=0.0, doc="P_b added to the Tait pressure (closed flows)"
     )
+    neighbour_skin: float = spec(
+        0.1, ge=0.0, le=1.0, doc="Verlet list radius (1 + skin) x support; 0 rebuilds every step"
+    )
 
 
 @dataclass(frozen=True)

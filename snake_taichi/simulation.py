@@ -57,6 +57,13 @@ def stats_from(values) -> StepStats:
     )
 
 
+def list_capacity(dim: int, reach: float) -> int:
+    """Neighbour-list slots per particle: 1.5 times the particles a lattice of unit
+    spacing puts within ``reach`` spacings, plus 8 (compression, boundaries)."""
+    ball = {1: 2.0 * reach, 2: math.pi * reach**2, 3: 4.0 / 3.0 * math.pi * reach**3}[dim]
+    return int(1.5 * ball) + 8
+
+
 @ti.data_oriented
 class Simulation:
     """A scene's state and its time stepping. Allocates fields on construction."""
@@ -84,7 +91,16 @@ class Simulation:
         self.kernel = Kernel(scene.sph.kernel, self.dim, self.der.h)
         walls = scene.domain.walls
         periodic = tuple(getattr(walls, WALL_NAMES[2 * a]) == "periodic" for a in range(self.dim))
-        self.grid = Grid(self.ps, layout.grid_lower, layout.grid_upper, self.der.support, periodic)
+        skin = scene.sph.neighbour_skin
+        self.grid = Grid(
+            self.ps,
+            layout.grid_lower,
+            layout.grid_upper,
+            self.der.support,
+            periodic,
+            skin=skin,
+            cap=list_capacity(self.dim, self.der.support * (1.0 + skin) / self.der.dx),
+        )
         self.fluid = FluidModel(scene, self.der, self.ps, self.grid, self.kernel)
         self.bodies = Bodies(scene, self.der, layout, self.ps, self.kernel)
         if self.bodies.has_kernel:
@@ -103,10 +119,7 @@ class Simulation:
     # ------------------------------------------------------------ stepping
     @ti.func
     def _forces_stage(self, t, dt):
-        """Neighbour grid, density, pressure and forces at the current positions."""
-        if ti.static(self.bodies.active):
-            self.bodies.place_particles()
-        self.grid.rebuild_stage()
+        """Density, pressure and forces at the current positions (lists up to date)."""
         self.fluid.update_density(dt)
         self.fluid.update_forces()
         if ti.static(self.bodies.active):
@@ -165,17 +178,28 @@ class Simulation:
             self.bodies.max_stretch(self._stretch)
             self._stats[S_STRETCH] = self._stretch[None]
 
-    # The step is three kernels rather than one fused kernel: the forces kernel is
-    # shared with _refresh, so Taichi's Python frontend (which runs even on an offline
-    # cache hit, to compute the cache key) transforms the force code once, not twice.
-    # That saves ~1.8 s of warm start; the two extra launches cost microseconds.
+    # The step is three kernels rather than one fused kernel (four on the steps that
+    # rebuild the neighbour lists): the forces kernel is shared with _refresh, so
+    # Taichi's Python frontend (which runs even on an offline cache hit, to compute the
+    # cache key) transforms the force code once, not twice. That saves ~1.8 s of warm
+    # start; the extra launches cost microseconds.
     @ti.kernel
     def _drift_kernel(self, dt: ti.f32):
-        """Velocity Verlet, steps 1-2: half kick and drift (fluid and metaballs)."""
+        """Velocity Verlet, steps 1-2: half kick and drift (fluid and metaballs), then
+        how far particles have moved since the neighbour lists were built."""
         self.integrator.kick_drift(dt)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
             self.bodies.drift(dt)
+            self.bodies.place_particles()
+        self.grid.displacement_stage()
+
+    @ti.kernel
+    def _rebuild_kernel(self):
+        """Sort by cell, reorder and rebuild the neighbour lists (boundary particles placed)."""
+        if ti.static(self.bodies.active):
+            self.bodies.place_particles()
+        self.grid.rebuild_stage()
 
     @ti.kernel
     def _forces_kernel(self, t: ti.f32, dt: ti.f32):
@@ -193,8 +217,18 @@ class Simulation:
             self.bodies.kick(0.5 * dt)
         self._measure_stage()
 
+    def _rebuild(self) -> None:
+        self._rebuild_kernel()
+        self.grid.rebuilds += 1
+        self._rebuild_due = False
+
+    def state_changed(self) -> None:
+        """Call after writing particle state directly: the next step rebuilds the lists."""
+        self._rebuild_due = True
+
     def _refresh(self, t: float) -> None:
         """Recompute forces (and stats) at the current positions, e.g. after editing state."""
+        self._rebuild()
         self._forces_kernel(t, 0.0)
         self._finish_kernel(0.0, 1.0)
         self.stats = self._read_stats()
@@ -218,6 +252,8 @@ class Simulation:
         damping = tm.damping > 0 and self.t < tm.damping_until
         damp = 1.0 / (1.0 + dt / tm.damping) if damping else 1.0
         self._drift_kernel(dt)
+        if self._rebuild_due or self.grid.needs_rebuild():
+            self._rebuild()
         self._forces_kernel(self.t + dt, dt)
         self._finish_kernel(dt, damp)
         self.t += dt

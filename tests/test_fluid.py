@@ -165,3 +165,27 @@ def test_sponge_relaxes_the_fluid_opposite_the_swimmer() -> None:
     assert np.allclose(v[far, 0], want[far], rtol=1e-3, atol=1e-6)
     near = far & (np.abs(x[:, 0] - centre) < 0.5)
     assert np.allclose(v[near, 0], 0.1, rtol=1e-4)
+
+
+def run_with_skin(name: str, skin: float, steps: int, stale: bool = False) -> Simulation:
+    sim = Simulation(preset(name, sph__neighbour_skin=skin, render__enabled=False))
+    if stale:  # lists never rebuilt: what a wrong skin criterion would do
+        sim.grid.needs_rebuild = lambda: False
+    for _ in range(steps):
+        sim.step()
+        sim.check()
+    return sim
+
+
+@pytest.mark.parametrize(("name", "steps"), [("dam_break", 300), ("sea_snake", 100)])
+def test_neighbour_lists_give_the_same_flow_as_rebuilding_every_step(name, steps) -> None:
+    # Verlet lists with a skin only change the order neighbours are summed in (the
+    # particles are reordered at rebuilds only): the flow must match a run that rebuilds
+    # every step (skin 0) to f32 rounding. Measured: 1.0e-5 dx after 300 steps of the
+    # dam break, 2.9e-4 dx after 100 of the coarse snake (a chaotic flow: the
+    # difference grows 4x per 50 steps); stale lists (pairs within the support
+    # missing) give 8.8e-3 dx and 2.9 dx.
+    exact, listed = run_with_skin(name, 0.0, steps), run_with_skin(name, 0.1, steps)
+    assert exact.grid.rebuilds == steps + 1 and listed.grid.rebuilds < 0.6 * steps
+    dev = np.abs(exact.positions() - listed.positions()).max() / exact.der.dx
+    assert dev < 1e-3, dev

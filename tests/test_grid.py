@@ -13,16 +13,19 @@ from snake_taichi.particles import Particles
 class NeighbourProbe:
     """Per particle: neighbour count, sum of neighbour ids and of their squares."""
 
-    def __init__(self, grid: Grid) -> None:
+    def __init__(self, grid: Grid, support: float) -> None:
         self.grid, n = grid, grid.ps.n
+        self.support = support
         self.count = ti.field(ti.i64, n)
         self.ids = ti.field(ti.i64, n)
         self.ids2 = ti.field(ti.i64, n)
 
     @ti.func
     def _task(self, i, j, rij, r, acc: ti.template()):
-        pid = ti.cast(self.grid.ps.pid[j], ti.i64)
-        acc += ti.Vector([1, pid, pid * pid], dt=ti.i64)
+        # the lists reach past the support (the skin): count only j within it, as
+        # kernel-weighted tasks do by vanishing there
+        pid = ti.cast(self.grid.ps.pid[j], ti.i64) * ti.select(r < self.support, 1, 0)
+        acc += ti.Vector([ti.select(r < self.support, 1, 0), pid, pid * pid], dt=ti.i64)
 
     @ti.kernel
     def run(self):
@@ -45,20 +48,33 @@ def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
     return near.sum(axis=1), near @ ids, near @ (ids * ids)
 
 
-def grid_result(x, lower, upper, support, periodic):
+def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=None):
+    """Probe counts after a rebuild at x; with ``moved`` (displacements), after the
+    particles moved by it without a rebuild (periodic axes wrapped)."""
     backend.init("cpu")
     ps = Particles(len(x), x.shape[1])
     ps.x.from_numpy(x.astype(np.float32))
     ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
-    grid = Grid(ps, lower, upper, support, periodic)
+    grid = Grid(ps, lower, upper, support, periodic, skin=skin, cap=cap)
     grid.rebuild()
-    probe = NeighbourProbe(grid)
+    if moved is not None:
+        pid = ps.pid.to_numpy()
+        lo, length = np.asarray(lower), np.asarray(upper) - np.asarray(lower)
+        new = x[pid] + moved[pid]
+        per = np.asarray(periodic)
+        new[:, per] = lo[per] + (new[:, per] - lo[per]) % length[per]
+        ps.x.from_numpy(new.astype(np.float32))
+    probe = NeighbourProbe(grid, support)
     probe.run()
     starts, counts = grid.start.to_numpy(), grid.count.to_numpy()
     assert counts.sum() == len(x)
     assert np.all(starts == np.concatenate([[0], np.cumsum(counts)[:-1]]))
     assert sorted(ps.pid.to_numpy()) == list(range(len(x)))
-    return probe.count.to_numpy(), probe.ids.to_numpy(), probe.ids2.to_numpy()
+    return grid, (probe.count.to_numpy(), probe.ids.to_numpy(), probe.ids2.to_numpy())
+
+
+def positions_by_pid(grid: Grid) -> np.ndarray:
+    return grid.ps.numpy_by_pid("x").astype(np.float64)
 
 
 def configurations():
@@ -78,7 +94,7 @@ def configurations():
 def test_grid_matches_brute_force(name: str) -> None:
     x = configurations()[name]
     support = 0.07
-    got = grid_result(x, (0.0, 0.0), (1.0, 1.0), support, (False, False))
+    _, got = grid_result(x, (0.0, 0.0), (1.0, 1.0), support, (False, False))
     want = brute_force(x.astype(np.float32).astype(np.float64), support, None)
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(g, w)
@@ -91,7 +107,7 @@ def test_periodic_grid_matches_brute_force(periodic) -> None:
     x[:100, 0] = rng.uniform(0, 0.05, 100)  # crowd the seam
     x[100:200, 0] = rng.uniform(0.95, 1.0, 100)
     support = 0.1
-    got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic)
+    _, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic)
     lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
     want = brute_force(x.astype(np.float32).astype(np.float64), support, lengths)
     for g, w in zip(got, want, strict=True):
@@ -103,7 +119,7 @@ def test_shortest_periodic_axis_counts_each_neighbour_once() -> None:
     # pair must still be found once, through its nearest image only
     rng = np.random.default_rng(7)
     x = rng.uniform(0, 1, size=(300, 2)) * [0.31, 0.4]
-    got = grid_result(x, (0.0, 0.0), (0.31, 0.4), 0.1, (True, False))
+    _, got = grid_result(x, (0.0, 0.0), (0.31, 0.4), 0.1, (True, False), skin=0.0)
     want = brute_force(x.astype(np.float32).astype(np.float64), 0.1, np.array([0.31, np.inf]))
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(g, w)
@@ -112,12 +128,60 @@ def test_shortest_periodic_axis_counts_each_neighbour_once() -> None:
 def test_grid_3d_matches_brute_force() -> None:
     rng = np.random.default_rng(5)
     x = rng.uniform(0, 1, size=(500, 3))
-    got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, (False, True, False))
+    _, got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, (False, True, False), cap=160)
     want = brute_force(
         x.astype(np.float32).astype(np.float64), 0.15, np.array([np.inf, 1.0, np.inf])
     )
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(g, w)
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (False, False)])
+def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic) -> None:
+    # Verlet (1967): after moves of up to skin * support / 2, every pair now within the
+    # support is still in the lists (or found by the walk), across periodic seams too
+    rng = np.random.default_rng(13)
+    x = rng.uniform(0, 1, size=(800, 2)) * [1.0, 0.5]
+    x[:100, 0] = rng.uniform(0, 0.05, 100)
+    support, skin = 0.1, 0.3
+    half = 0.5 * skin * support
+    step = rng.normal(size=x.shape)
+    step *= (0.999 * half * rng.uniform(0, 1, len(x)))[:, None] / np.linalg.norm(step, axis=1)[
+        :, None
+    ]
+    grid, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic, skin, moved=step)
+    lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
+    want = brute_force(positions_by_pid(grid), support, lengths)
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
+    displacement = TaichiDisplacement(grid)
+    assert 0.9 * half < displacement.measure() < half
+    assert not grid.needs_rebuild()
+    grid.ps.x[0] = grid.ps.x[0] + ti.Vector([0.0, 1.01 * half])
+    assert displacement.measure() > half and grid.needs_rebuild()
+
+
+def test_overflowing_lists_fall_back_to_the_grid() -> None:
+    x = configurations()["clustered"]
+    grid, got = grid_result(x, (0.0, 0.0), (1.0, 1.0), 0.07, (False, False), cap=6)
+    assert grid.overflowed[None] > 100  # most clustered particles have more than 6
+    want = brute_force(x.astype(np.float32).astype(np.float64), 0.07, None)
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
+
+
+@ti.data_oriented
+class TaichiDisplacement:
+    def __init__(self, grid: Grid) -> None:
+        self.grid = grid
+
+    @ti.kernel
+    def _run(self):
+        self.grid.displacement_stage()
+
+    def measure(self) -> float:
+        self._run()
+        return float(self.grid.moved[None])
 
 
 def test_order_within_cells_is_stable() -> None:
