@@ -229,6 +229,18 @@ def check_scene(scene: Scene, source: str) -> None:
     for ax in range(dim):
         if dom.upper[ax] - dom.lower[ax] < 2 * dx:
             _fail(source, "fluid.spacing", f"got {dx}; allowed: at most half the domain's extent")
+    # a periodic axis holds 3 neighbour-list radii (1 + skin) * 2h (grid.py)
+    reach = (1.0 + scene.sph.neighbour_skin) * 2.0 * scene.sph.h_factor * dx
+    for ax in range(dim):
+        extent = dom.upper[ax] - dom.lower[ax]
+        if getattr(dom.walls, WALL_NAMES[2 * ax]) == "periodic" and extent < 3 * reach:
+            _fail(
+                source,
+                f"domain.upper.{ax}",
+                f"got a periodic extent of {extent:g} m; allowed: at least 3 neighbour-list "
+                f"radii, 3 (1 + sph.neighbour_skin) 2 sph.h_factor fluid.spacing = "
+                f"{3 * reach:.4g} m",
+            )
     for i, block in enumerate(scene.fluid.blocks):
         key = f"fluid.blocks.{i}"
         if len(block.lower) != dim or len(block.upper) != dim:

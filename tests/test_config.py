@@ -132,6 +132,18 @@ def test_sponge_needs_a_periodic_channel_with_room(capsys, tmp_path, scene, leng
     assert_one_line(err, "domain.sponge.length", allowed)
 
 
+def test_periodic_axis_must_hold_three_list_radii(capsys, tmp_path) -> None:
+    # 3 (1 + 0.1) 2 (1.3 x 0.007 m) = 0.06 m > 0.05 m
+    scene = write(
+        tmp_path,
+        '[scene]\nname = "narrow"\n[domain]\nlower = [0.0, 0.0]\nupper = [0.05, 1.0]\n'
+        '[domain.walls]\nx_min = "periodic"\nx_max = "periodic"\n[fluid]\nspacing = 0.007\n',
+    )
+    code, err = run_cli(capsys, tmp_path, ["run", str(scene), "--no-render"])
+    assert code == 2
+    assert_one_line(err, "domain.upper.0", "0.06006 m")
+
+
 def test_malformed_toml(capsys, tmp_path) -> None:
     path = write(tmp_path, "[fluid]\nspacing = = 0.1\n")
     code, err = run_cli(capsys, tmp_path, ["run", str(path), "--no-render"])
