@@ -125,6 +125,8 @@ class FluidModel:
                 ps.p[i] = self.pressure(ps.rho[i])
                 ps.irho[i] = 1.0 / ps.rho[i]
                 ps.pr[i] = ps.p[i] * ps.irho[i] * ps.irho[i]
+            if ps.kind[i] != WALL:
+                ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -165,8 +167,7 @@ class FluidModel:
         inv_r2e = inv * rs * rsum
         mj = ps.mass[j]
         res = -mj * pterm * gw
-        vj = ti.select(kj == WALL, ps.vw[j], ps.v[j])
-        vij = ps.v[i] - vj
+        vij = ps.v[i] - ps.vw[j]
         visc = mj
         if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
             visc = ti.select(kj == WALL, 0.0, mj)

@@ -34,7 +34,7 @@ class Particles:
         self.p = ti.field(ti.f32, n)  # pressure, Pa
         self.pr = ti.field(ti.f32, n)  # p / rho^2, the pressure force's per-particle term
         self.irho = ti.field(ti.f32, n)  # 1 / rho, m^dim/kg
-        self.vw = ti.Vector.field(dim, ti.f32, n)  # wall velocity seen by viscosity, m/s
+        self.vw = ti.Vector.field(dim, ti.f32, n)  # velocity pair forces see (walls: Adami), m/s
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
         self.owner = ti.field(ti.i32, n)  # metaball of a disc's BODY particle, else -1
