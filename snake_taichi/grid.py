@@ -185,9 +185,9 @@ class Grid:
             fluid_i = ps.kind[i] == FLUID
             for s in range(self.n_rows):
                 for part in range(self.n_parts(ci)):
-                    j0, j1 = self.row_range(ci, s, part)
+                    j0, j1, shift = self.row_range(ci, s, part)
                     for j in range(j0, j1):
-                        rij = self.nearest_image(xi - x[j])
+                        rij = xi - x[j] - shift  # x is what the cells were sorted by
                         # branch-free compaction: always store, advance only when inside
                         self.nbr[base + ti.min(cnt, self.cap)] = j
                         near = rij.norm_sqr() < self.reach2
@@ -230,16 +230,23 @@ class Grid:
         axis 0 and offsets axes 1..d-1 by -1, 0 or +1 (wrapped on periodic axes). ``part``
         0 is the row's in-grid stretch; on a periodic axis 0, parts 1 and 2 are the
         stretches that wrap past the low and the high end (empty unless the row crosses
-        that end). Pairs across a periodic face are then measured by nearest image.
+        that end). ``shift`` is the row's periodic image offset: x_i - x_j - shift is
+        the pair vector while the particles sit in the cells they were sorted into.
         """
         code = s
         cj = ci
+        shift = ti.Vector.zero(ti.f32, self.dim)
         ok = True
         for a in ti.static(range(1, self.dim)):
             cj[a] = ci[a] + code % 3 - 1
             code //= 3
             if ti.static(self.periodic[a]):
-                cj[a] = (cj[a] + self.shape[a]) % self.shape[a]
+                if cj[a] < 0:
+                    cj[a] += self.shape[a]
+                    shift[a] = -self.length[a]
+                elif cj[a] >= self.shape[a]:
+                    cj[a] -= self.shape[a]
+                    shift[a] = self.length[a]
             elif cj[a] < 0 or cj[a] >= self.shape[a]:
                 ok = False
         lo, hi = ci[0] - ROW_REACH, ci[0] + ROW_REACH
@@ -248,8 +255,10 @@ class Grid:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
         elif part == 1:
             lo, hi = lo + n0, n0 - 1
+            shift[0] = -self.length[0]
         else:
             lo, hi = 0, hi - n0
+            shift[0] = self.length[0]
         j0, j1 = 0, 0
         if ok and lo <= hi:
             cj[0] = lo
@@ -257,7 +266,7 @@ class Grid:
             cj[0] = hi
             c = self.flat(cj)
             j1 = self.start[c] + self.count[c]
-        return j0, j1
+        return j0, j1, shift
 
     @ti.func
     def n_parts(self, ci):
@@ -282,9 +291,9 @@ class Grid:
         ci = self.cell_of(xi)
         for s in range(self.n_rows):
             for part in range(self.n_parts(ci)):
-                j0, j1 = self.row_range(ci, s, part)
+                j0, j1, _ = self.row_range(ci, s, part)
                 for j in range(j0, j1):
-                    rij = self.nearest_image(xi - ps.x[j])
+                    rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                     r2 = rij.norm_sqr()
                     if r2 < self.reach2:
                         task(i, j, rij, ti.sqrt(r2), acc)
