@@ -13,7 +13,8 @@ rows of 5 consecutive cells along axis 0, and each row is one contiguous range o
 sorted particles: 3 ranges in 2D, 9 in 3D. Narrow cells scan 5/6 of the area that
 square cells would, and walking whole rows removes the per-cell loop overhead.
 Periodic axes wrap the stencil (a row that wraps along axis 0 splits into up to three
-ranges), and pairs are measured by their nearest periodic image.
+ranges). The list build measures a pair with its row's periodic shift; the pair
+loops, run after particles may have wrapped, use the nearest periodic image.
 
 The lists stay valid while no particle has moved more than skin * support / 2 since
 the rebuild (Verlet 1967): a pair now within the support was then within r_l. The
