@@ -71,14 +71,14 @@ def child(
     compile_s = time.perf_counter() - t0
     times, rebuilds = [], []
     for _ in range(blocks):
-        r0 = sim.grid.rebuilds
+        r0 = sim.rebuilds
         ti.sync()
         t = time.perf_counter()
         for _ in range(block_steps):
             sim.step()
         ti.sync()
         times.append((time.perf_counter() - t) / block_steps)
-        rebuilds.append(sim.grid.rebuilds - r0)
+        rebuilds.append(sim.rebuilds - r0)
         sim.check()
     stages = stage_breakdown(sim, block_steps)
     # the neighbour lists rebuild every few steps: take each block's time without its

@@ -229,7 +229,8 @@ def check_scene(scene: Scene, source: str) -> None:
     for ax in range(dim):
         if dom.upper[ax] - dom.lower[ax] < 2 * dx:
             _fail(source, "fluid.spacing", f"got {dx}; allowed: at most half the domain's extent")
-    # a periodic axis holds 3 neighbour-list radii (1 + skin) * 2h (grid.py)
+    # a periodic axis holds 3 neighbour-list radii (1 + skin) * 2h (grid.py; 2h is
+    # kernels.SUPPORT, written out so that loading a scene does not import taichi)
     reach = (1.0 + scene.sph.neighbour_skin) * 2.0 * scene.sph.h_factor * dx
     for ax in range(dim):
         extent = dom.upper[ax] - dom.lower[ax]

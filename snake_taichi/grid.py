@@ -86,7 +86,6 @@ class Grid:
         self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
-        self.rebuilds = 0  # rebuilds so far (counted by the caller)
 
     @ti.func
     def cell_of(self, x):

@@ -114,6 +114,7 @@ class Simulation:
         self.t = 0.0
         self.steps = 0
         self.dt = 0.0
+        self.rebuilds = 0  # neighbour-list rebuilds so far
         self._refresh(0.0)
 
     # ------------------------------------------------------------ stepping
@@ -219,7 +220,7 @@ class Simulation:
 
     def _rebuild(self) -> None:
         self._rebuild_kernel()
-        self.grid.rebuilds += 1
+        self.rebuilds += 1
         self._rebuild_due = False
 
     def state_changed(self) -> None:

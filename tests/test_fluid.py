@@ -186,6 +186,6 @@ def test_neighbour_lists_give_the_same_flow_as_rebuilding_every_step(name, steps
     # difference grows 4x per 50 steps); stale lists (pairs within the support
     # missing) give 8.8e-3 dx and 2.9 dx.
     exact, listed = run_with_skin(name, 0.0, steps), run_with_skin(name, 0.1, steps)
-    assert exact.grid.rebuilds == steps + 1 and listed.grid.rebuilds < 0.6 * steps
+    assert exact.rebuilds == steps + 1 and listed.rebuilds < 0.6 * steps
     dev = np.abs(exact.positions() - listed.positions()).max() / exact.der.dx
     assert dev < 1e-3, dev
