@@ -1,20 +1,28 @@
 """Offscreen rendering with Taichi GGUI: frames, a streamed H.264 video, overlay text.
 
-Per frame:
-1. a Taichi kernel maps particles into the view and colours fluid particles by speed,
-   pressure or vorticity through a fixed colormap range (so frames compare);
-2. GGUI (``ti.ui.Window(show_window=False)``) draws them as circles, wall particles in
-   grey and reflecting faces as lines;
-3. a second kernel rasterises the snake as a metaball implicit surface, a sum of
-   compact falloffs (1 - (d / 2R)^2)^2 around the metaball centres thresholded at one
-   ball's value at d = R, shaded from the field's gradient;
-4. numpy composites the snake over the GGUI image (whose buffer is (W, H, 4) with
-   y up: it is transposed and flipped) and stamps the time and swimming speed with a
-   built-in 5 x 7 bitmap font.
-Frames go to ``frames/frame_000000.png`` and, as they arrive, to imageio-ffmpeg
-(libx264, yuv420p, fragmented MP4 so that a run cut short still plays).
+Per frame, Taichi kernels paint the whole image and GGUI shows it:
+1. ``fill`` colours fluid particles by speed, pressure or vorticity through a fixed
+   colormap range (so frames compare), wall particles grey;
+2. ``splat`` rasterises each particle as a disc of radius spacing/2 (times
+   ``render.particle_scale``): each pixel keeps the largest particle id covering it,
+   so later particles lie on top, as GGUI draws circles in vertex order, and the
+   picture does not flicker when the neighbour grid re-sorts the particles;
+3. ``paint`` colours the pixels, draws the reflecting faces of the domain as lines and
+   the snake as a metaball implicit surface, a sum of compact falloffs
+   (1 - (d / 2R)^2)^2 around the metaball centres thresholded at one ball's value at
+   d = R, shaded from the field's gradient;
+4. GGUI (``ti.ui.Window(show_window=False)``) draws that image as one textured quad
+   (``canvas.set_image``) and reads its frame back, (W, H, 4) floats with y up, which
+   ``to_rgb8`` transposes and flips into an (H, W, 3) uint8 image; numpy stamps the
+   time and swimming speed with a built-in 5 x 7 bitmap font.
+Painting in Taichi rather than as 100k GGUI circles keeps lavapipe's rasteriser to a
+single quad: at 1280 x 720 the software rasteriser's circles alone took longer than
+the whole frame now does (bench/README.md). Frames go to ``frames/frame_000000.png``
+and, as they arrive, to imageio-ffmpeg (libx264, yuv420p, fragmented MP4 so that a
+run cut short still plays).
 """
 
+import math
 import shutil
 import subprocess
 import time
@@ -26,7 +34,7 @@ import numpy as np
 import taichi as ti
 
 from .config import ConfigError
-from .particles import BODY, FLUID, WALL
+from .particles import BODY, FLUID
 from .simulation import Simulation
 
 VIDEO = "swim.mp4"
@@ -120,13 +128,14 @@ def colour_range(sim: Simulation) -> tuple[float, float]:
 
 @ti.data_oriented
 class Painter:
-    """Taichi kernels that fill GGUI's vertex buffers and rasterise the metaballs."""
+    """Taichi kernels that paint a frame: particle discs, walls and the metaball snake."""
 
-    def __init__(self, sim: Simulation, view: View) -> None:
+    def __init__(self, sim: Simulation, view: View, lines: list[tuple[float, ...]]) -> None:
+        """``lines``: axis-aligned segments (x0, y0, x1, y1) in pixels, drawn over the
+        particles."""
         self.sim, self.ps, self.dim = sim, sim.ps, sim.dim
         n = sim.ps.n
-        self.pos = ti.Vector.field(2, ti.f32, n)  # canvas coordinates in [0, 1]^2
-        self.col = ti.Vector.field(3, ti.f32, n)  # per-particle RGB
+        self.col = ti.Vector.field(3, ti.f32, n)  # RGB of each particle, by pid
         lut = colormap_table(sim.scene.render.colormap)
         self.lut = ti.Vector.field(3, ti.f32, len(lut))
         self.lut.from_numpy(lut)
@@ -135,25 +144,15 @@ class Painter:
         self.mode = ("speed", "pressure", "vorticity").index(sim.scene.render.color_by)
         self.origin, self.scale = view.origin, view.scale
         self.W, self.H = view.width, view.height
-        self.snake = ti.Vector.field(4, ti.f32, (view.width, view.height))  # RGBA, y up
-        self.hidden = (-10.0, -10.0)  # off-canvas spot for particles not drawn
-
-    @ti.kernel
-    def compose(
-        self,
-        buf: ti.types.ndarray(dtype=ti.f32, ndim=3),
-        out: ti.types.ndarray(dtype=ti.u8, ndim=3),
-        with_snake: ti.i32,
-    ):
-        """GGUI's (W, H, 4) y-up float buffer, with the snake over it, into (H, W, 3) uint8."""
-        for px, py in ti.ndrange(self.W, self.H):
-            rgb = ti.Vector([buf[px, py, 0], buf[px, py, 1], buf[px, py, 2]])
-            if with_snake:
-                s = self.snake[px, py]
-                rgb = rgb * (1.0 - s[3]) + ti.Vector([s[0], s[1], s[2]]) * s[3]
-            for c in ti.static(range(3)):
-                level = ti.math.clamp(rgb[c], 0.0, 1.0) * 255.0
-                out[self.H - 1 - py, px, c] = ti.cast(level, ti.u8)
+        cfg = sim.scene.render
+        # disc radius in pixels; at least half a pixel diagonal, so that every particle
+        # covers the pixel it sits in
+        self.r_px = max(0.5 * sim.der.dx * view.scale * cfg.particle_scale, 0.7072)
+        self.line_half = max(0.002 * view.height, 0.5)  # half line width, px
+        self.lines = tuple(lines)
+        self.top = ti.field(ti.i32, (view.width, view.height))  # pid on top at each pixel
+        # RGBA8, y up: the format of GGUI's canvas, so set_image copies without converting
+        self.image = ti.Vector.field(4, ti.u8, (view.width, view.height))
 
     @ti.func
     def _vorticity_task(self, i, j, rij, r, acc: ti.template()):
@@ -164,20 +163,12 @@ class Painter:
             acc += ps.mass[j] / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
 
     @ti.kernel
-    def fill(self, fluid_only: ti.i32):
-        """Canvas positions and colours of every particle (walls grey, bodies hidden)."""
+    def fill(self):
+        """The colour of every fluid and wall particle (bodies are drawn as metaballs)."""
         ps = self.ps
         for i in range(ps.n):
-            x = ps.x[i]
-            p = ti.Vector(
-                [
-                    (x[0] - self.origin[0]) * self.scale / self.W,
-                    (x[1] - self.origin[1]) * self.scale / self.H,
-                ]
-            )
-            k = ps.kind[i]
             c = ti.Vector(WALL_COLOUR)
-            if k == FLUID:
+            if ps.kind[i] == FLUID:
                 q = 0.0
                 if ti.static(self.mode == 0):
                     q = ps.v[i].norm()
@@ -188,43 +179,95 @@ class Painter:
                         self.sim.grid.for_each_neighbour(i, self._vorticity_task, q)
                 s = ti.math.clamp((q - self.lo) / (self.hi - self.lo), 0.0, 1.0)
                 c = self.lut[ti.cast(s * (self.n_lut - 1), ti.i32)]
-            if k == BODY or (fluid_only == 1 and k == WALL):
-                p = ti.Vector(self.hidden)
-            self.pos[i] = p
-            self.col[i] = c
+            self.col[ps.pid[i]] = c
 
     @ti.kernel
-    def metaballs(self):
-        """RGBA of the snake's implicit surface at each pixel (alpha 0 outside)."""
+    def splat(self):
+        """``top``: the largest pid of the fluid and wall discs covering each pixel."""
+        ps = self.ps
+        for px, py in self.top:
+            self.top[px, py] = -1
+        r = self.r_px
+        for i in range(ps.n):
+            if ps.kind[i] != BODY:
+                x = ps.x[i]
+                cx = (x[0] - self.origin[0]) * self.scale  # pixel coordinates, y up
+                cy = (x[1] - self.origin[1]) * self.scale
+                x0 = ti.max(ti.cast(ti.floor(cx - r), ti.i32), 0)
+                x1 = ti.min(ti.cast(ti.floor(cx + r), ti.i32), self.W - 1)
+                y0 = ti.max(ti.cast(ti.floor(cy - r), ti.i32), 0)
+                y1 = ti.min(ti.cast(ti.floor(cy + r), ti.i32), self.H - 1)
+                for px in range(x0, x1 + 1):
+                    for py in range(y0, y1 + 1):
+                        dx, dy = px + 0.5 - cx, py + 0.5 - cy
+                        if dx * dx + dy * dy <= r * r:
+                            ti.atomic_max(self.top[px, py], ps.pid[i])
+
+    @ti.func
+    def _snake(self, px, py):
+        """RGBA of the snake's implicit surface at pixel (px, py) (alpha 0 outside)."""
         b = self.sim.bodies
         light = ti.Vector([-0.4, 0.5, 0.77]).normalized()
-        for px, py in self.snake:
-            w = ti.Vector(
-                [self.origin[0] + (px + 0.5) / self.scale, self.origin[1] + (py + 0.5) / self.scale]
+        w = ti.Vector(
+            [self.origin[0] + (px + 0.5) / self.scale, self.origin[1] + (py + 0.5) / self.scale]
+        )
+        f, gx, gy = 0.0, 0.0, 0.0
+        for k in range(b.n):
+            d = b.min_image(w - b.X[k])
+            rr = 4.0 * b.R[k] * b.R[k]
+            u = 1.0 - d.norm_sqr() / rr
+            if u > 0.0:
+                f += u * u
+                gx += -4.0 * u * d[0] / rr
+                gy += -4.0 * u * d[1] / rr
+        rgba = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        if f >= ISO:
+            n = ti.Vector([-gx, -gy, 6.0 / (self.scale * b.R[0]) + 1.0]).normalized()
+            shade = 0.35 + 0.65 * ti.max(n.dot(light), 0.0)
+            edge = ti.math.clamp((f - ISO) * 8.0, 0.0, 1.0)
+            rgba = ti.Vector(
+                [
+                    SNAKE_COLOUR[0] * shade,
+                    SNAKE_COLOUR[1] * shade,
+                    SNAKE_COLOUR[2] * shade,
+                    0.6 + 0.4 * edge,
+                ]
             )
-            f, gx, gy = 0.0, 0.0, 0.0
-            for k in range(b.n):
-                d = b.min_image(w - b.X[k])
-                rr = 4.0 * b.R[k] * b.R[k]
-                u = 1.0 - d.norm_sqr() / rr
-                if u > 0.0:
-                    f += u * u
-                    gx += -4.0 * u * d[0] / rr
-                    gy += -4.0 * u * d[1] / rr
-            rgba = ti.Vector([0.0, 0.0, 0.0, 0.0])
-            if f >= ISO:
-                n = ti.Vector([-gx, -gy, 6.0 / (self.scale * b.R[0]) + 1.0]).normalized()
-                shade = 0.35 + 0.65 * ti.max(n.dot(light), 0.0)
-                edge = ti.math.clamp((f - ISO) * 8.0, 0.0, 1.0)
-                rgba = ti.Vector(
-                    [
-                        SNAKE_COLOUR[0] * shade,
-                        SNAKE_COLOUR[1] * shade,
-                        SNAKE_COLOUR[2] * shade,
-                        0.6 + 0.4 * edge,
-                    ]
-                )
-            self.snake[px, py] = rgba
+        return rgba
+
+    @ti.kernel
+    def paint(self, x0: ti.i32, x1: ti.i32, y0: ti.i32, y1: ti.i32):
+        """``image``: background, particle colours, wall lines, then the snake over
+        them, which is sought in the pixel box [x0, x1) x [y0, y1) only."""
+        hw = self.line_half
+        for px, py in self.image:
+            pid = self.top[px, py]
+            rgb = ti.Vector(BACKGROUND)
+            if pid >= 0:
+                rgb = self.col[pid]
+            cx, cy = px + 0.5, py + 0.5
+            for seg in ti.static(self.lines):
+                sx0, sy0, sx1, sy1 = seg
+                if sx0 - hw <= cx <= sx1 + hw and sy0 - hw <= cy <= sy1 + hw:
+                    rgb = ti.Vector(WALL_COLOUR)
+            if ti.static(self.sim.bodies.active):
+                if x0 <= px < x1 and y0 <= py < y1:
+                    s = self._snake(px, py)
+                    rgb = rgb * (1.0 - s[3]) + ti.Vector([s[0], s[1], s[2]]) * s[3]
+            level = ti.math.clamp(rgb, 0.0, 1.0) * 255.0 + 0.5
+            self.image[px, py] = ti.Vector([level[0], level[1], level[2], 255.0]).cast(ti.u8)
+
+    @ti.kernel
+    def to_rgb8(
+        self,
+        buf: ti.types.ndarray(dtype=ti.f32, ndim=3),
+        out: ti.types.ndarray(dtype=ti.u8, ndim=3),
+    ):
+        """GGUI's (W, H, 4) y-up float buffer into an (H, W, 3) uint8 image, row 0 on top."""
+        for px, py in ti.ndrange(self.W, self.H):
+            for c in ti.static(range(3)):
+                level = ti.math.clamp(buf[px, py, c], 0.0, 1.0) * 255.0
+                out[self.H - 1 - py, px, c] = ti.cast(level, ti.u8)
 
 
 # 5 x 7 bitmap glyphs, one string of 7 rows of 5 bits per character.
@@ -306,34 +349,24 @@ class FrameWriter:
         self.sim = sim
         lo, hi = sim.layout.grid_lower, sim.layout.grid_upper
         self.view = View((lo[0], lo[1]), (hi[0], hi[1]), cfg.width, cfg.height)
-        self.painter = Painter(sim, self.view)
-        self.radius = 0.5 * sim.der.dx * self.view.scale / cfg.height * cfg.particle_scale
-        self._lines = self._wall_lines()
+        self.painter = Painter(sim, self.view, self._wall_lines())
 
-    def _wall_lines(self) -> ti.Field | None:
-        """Canvas segments for the reflecting faces of the domain."""
+    def _wall_lines(self) -> list[tuple[float, float, float, float]]:
+        """The reflecting faces of the domain as segments (x0, y0, x1, y1) in pixels."""
         sim, v = self.sim, self.view
         lo, hi = sim.lower, sim.upper
         ox, oy = v.origin
 
-        def c(x: float, y: float) -> list[float]:
-            return [(x - ox) * v.scale / v.width, (y - oy) * v.scale / v.height]
+        def px(x: float, y: float) -> tuple[float, float]:
+            return (x - ox) * v.scale, (y - oy) * v.scale
 
-        segs = []
         faces = {
-            0: (c(lo[0], lo[1]), c(lo[0], hi[1])),
-            1: (c(hi[0], lo[1]), c(hi[0], hi[1])),
-            2: (c(lo[0], lo[1]), c(hi[0], lo[1])),
-            3: (c(lo[0], hi[1]), c(hi[0], hi[1])),
+            0: (*px(lo[0], lo[1]), *px(lo[0], hi[1])),
+            1: (*px(hi[0], lo[1]), *px(hi[0], hi[1])),
+            2: (*px(lo[0], lo[1]), *px(hi[0], lo[1])),
+            3: (*px(lo[0], hi[1]), *px(hi[0], hi[1])),
         }
-        for i, seg in faces.items():
-            if sim.modes[i] == "reflect":
-                segs.extend(seg)
-        if not segs:
-            return None
-        field = ti.Vector.field(2, ti.f32, len(segs))
-        field.from_numpy(np.asarray(segs, dtype=np.float32))
-        return field
+        return [seg for i, seg in faces.items() if sim.modes[i] == "reflect"]
 
     def _open_video(self):
         import imageio_ffmpeg
@@ -348,7 +381,12 @@ class FrameWriter:
             quality=None,
             macro_block_size=2,
             ffmpeg_log_level="error",
+            # veryfast: a third of the CPU of x264's default preset (medium) at crf 20,
+            # and no larger (HD snake, 1280 x 512: 39 against 126 ms and 59 against 62 KB
+            # per frame); ffmpeg encodes beside the simulation, on the same cores
             output_params=[
+                "-preset",
+                "veryfast",
                 "-crf",
                 "20",
                 "-g",
@@ -360,23 +398,43 @@ class FrameWriter:
         gen.send(None)
         return gen
 
+    def snake_box(self) -> tuple[int, int, int, int]:
+        """Pixels (x0, x1, y0, y1) of a box around every metaball's falloff (2R): the
+        whole axis where the chain crosses or touches a periodic seam (it then shows at
+        both ends); empty without bodies."""
+        b, v, sim = self.sim.bodies, self.view, self.sim
+        if not b.active:
+            return 0, 0, 0, 0
+        x, reach = b.X.to_numpy().astype(np.float64), 2.0 * float(b.R.to_numpy().max())
+        box: list[int] = []
+        for a, pixels in ((0, v.width), (1, v.height)):
+            c, lower, length = x[:, a], sim.lower[a], sim.upper[a] - sim.lower[a]
+            periodic = sim.modes[2 * a] == "periodic"
+            if periodic:
+                c = lower + (c - lower) % length
+            lo, hi = c.min() - reach, c.max() + reach
+            if periodic and (hi - lo > 0.5 * length or lo < lower or hi > lower + length):
+                box += [0, pixels]
+                continue
+            p0 = math.floor((lo - v.origin[a]) * v.scale)
+            p1 = math.ceil((hi - v.origin[a]) * v.scale) + 1
+            box += [min(max(p0, 0), pixels), min(max(p1, 0), pixels)]
+        return box[0], box[1], box[2], box[3]
+
     def draw(self) -> None:
-        """Draw particles and walls on the GGUI canvas (the live window's whole frame)."""
-        self.canvas.set_background_color(BACKGROUND)
-        self.painter.fill(0)
-        self.canvas.circles(self.painter.pos, radius=self.radius, per_vertex_color=self.painter.col)
-        if self._lines is not None:
-            self.canvas.lines(self._lines, width=0.004, color=WALL_COLOUR)
+        """Paint the frame and put it on the GGUI canvas (the live window's whole frame)."""
+        self.painter.fill()
+        self.painter.splat()
+        self.painter.paint(*self.snake_box())
+        self.canvas.set_image(self.painter.image)
 
     def render(self) -> np.ndarray:
         """The current state as an (H, W, 3) uint8 image, row 0 at the top."""
         sim = self.sim
         self.draw()
         buf = self.window.get_image_buffer_as_numpy()  # (W, H, 4) float, y up
-        if sim.bodies.active:
-            self.painter.metaballs()
         img = np.empty((self.cfg.height, self.cfg.width, 3), dtype=np.uint8)
-        self.painter.compose(buf, img, int(sim.bodies.active))
+        self.painter.to_rgb8(buf, img)
         text = f"t = {sim.t:.2f} s"
         if sim.bodies.active:
             mb = sim.metaballs()

@@ -10,6 +10,7 @@ import time
 import imageio.v3 as iio
 import numpy as np
 import pytest
+import taichi as ti
 from conftest import ROOT, SCENES, preset
 
 from snake_taichi.render import BACKGROUND, SNAKE_COLOUR, FrameWriter, View
@@ -52,6 +53,56 @@ def test_frame_content(tmp_path) -> None:
     assert not any(is_snake(p) for p in patch)
     # successive frames differ while the snake moves
     assert np.abs(first - second).mean() > 1e-3
+
+
+def test_snake_is_drawn_on_both_sides_of_a_periodic_seam(tmp_path) -> None:
+    # the metaballs are sought only in a box around the chain; a chain across the
+    # seam of a periodic axis shows at both ends, so its box spans the whole axis
+    periodic = {"domain__walls__x_min": "periodic", "domain__walls__x_max": "periodic"}
+    size = {"render__width": 640, "render__height": 64}
+    sim = Simulation(preset("sea_snake", bodies__0__head=[1.0, 0.5], **periodic, **size))
+    fw = FrameWriter(sim, tmp_path)
+    x0, x1, y0, y1 = fw.snake_box()
+    assert (x0, x1) == (0, 640) and 0 < y0 < y1 < 64
+    img = fw.render() / 255.0
+    centres = sim.metaballs()["X"]
+    assert centres[:, 0].min() < 0.0 < centres[:, 0].max()  # the tail is past the seam
+    for x, y in centres:
+        r, c = pixel_of(fw.view, x % 10.0, y)
+        assert is_snake(img[r, c]), (x, y)
+    # away from the seam the box is tight around the chain
+    sim = Simulation(preset("sea_snake", bodies__0__head=[6.0, 0.5], **periodic, **size))
+    fw = FrameWriter(sim, tmp_path)
+    x0, x1, y0, y1 = fw.snake_box()
+    cols = [pixel_of(fw.view, x, y)[1] for x, y in sim.metaballs()["X"]]
+    assert x0 < min(cols) and max(cols) < x1 and x1 - x0 < 0.4 * 640
+
+
+@ti.kernel
+def reorder(ps: ti.template(), order: ti.template()):
+    ps.permute(order)
+
+
+def test_frame_does_not_depend_on_particle_order(tmp_path) -> None:
+    # Overlapping discs (particle_scale 3): each pixel shows the highest particle id
+    # covering it, so the re-sort of every neighbour-list rebuild leaves the frame as
+    # it was. Drawing in storage order (as GGUI's circles did) fails this.
+    scene = preset("fluid_box", render__width=320, render__height=48, render__particle_scale=3.0)
+    sim = Simulation(scene)
+    sim.advance(0.3)  # the walls' push gives the particles different speeds (colours)
+    fw = FrameWriter(sim, tmp_path)
+    before = fw.render()
+    n = sim.ps.n
+    order = ti.field(ti.i32, n)
+    order.from_numpy(np.random.default_rng(1).permutation(n).astype(np.int32))
+    reorder(sim.ps, order)
+    after = fw.render()
+    assert len({tuple(c) for c in before.reshape(-1, 3)}) > 20  # many colours overlap
+    assert np.array_equal(before, after)
+    # the frame is the painted image, as GGUI read it back (8 bits per channel)
+    painted = fw.painter.image.to_numpy()[:, ::-1, :3].transpose(1, 0, 2).astype(int)
+    rows = slice(20, None)  # below the overlay text
+    assert np.abs(painted[rows] - after[rows].astype(int)).max() <= 1
 
 
 def small_run(duration: str, out, *extra: str) -> list[str]:
