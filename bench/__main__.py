@@ -18,8 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from snake_taichi.config import ConfigError
+
 ROOT = Path(__file__).resolve().parent.parent
 SIZES = (10_000, 100_000, 1_000_000)
+QUICK = {"dam_break": 2000, "sea_snake_hd": 4000}  # --quick: about the coarsest each allows
 CASES = ("dam_break", "sea_snake_hd")
 FIELDS = (
     "case",
@@ -280,36 +283,42 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(ROOT / "bench" / "results"))
     args = p.parse_args(argv)
     if args.quick:
-        args.sizes, args.threads = [2000], [1]
+        args.threads = [1]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    plan = [(case, n) for case in args.cases for n in ([QUICK[case]] if args.quick else args.sizes)]
+    for case, n in plan:  # every size a case allows, before any run starts
+        try:
+            scene_for(case, n)
+        except ConfigError as err:
+            print(f"bench: {case} at {n} fluid particles: {err.key}: {err.detail}", file=sys.stderr)
+            return 2
     rows = []
-    for case in args.cases:
-        for n in args.sizes:
-            blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
-            for threads in args.threads:
-                with tempfile.TemporaryDirectory() as cache:
-                    cold = run_child(case, n, threads, args.arch, 1, 1, False, cache)
-                    res = run_child(
-                        case,
-                        n,
-                        threads,
-                        args.arch,
-                        blocks,
-                        steps,
-                        threads == args.threads[-1],
-                        cache,
-                    )
-                res["cold_compile_s"] = cold["compile_s"]
-                res["warm_compile_s"] = res.pop("compile_s")
-                rows.append(res)
-                print(
-                    f"{case:13s} N={res['n_fluid']:8d} threads={threads}: "
-                    f"{res['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
-                    f"{res['ms_per_step']:8.2f} ms/step, "
-                    f"warm start {res['warm_compile_s']:.1f} s",
-                    flush=True,
+    for case, n in plan:
+        blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
+        for threads in args.threads:
+            with tempfile.TemporaryDirectory() as cache:
+                cold = run_child(case, n, threads, args.arch, 1, 1, False, cache)
+                res = run_child(
+                    case,
+                    n,
+                    threads,
+                    args.arch,
+                    blocks,
+                    steps,
+                    threads == args.threads[-1],
+                    cache,
                 )
+            res["cold_compile_s"] = cold["compile_s"]
+            res["warm_compile_s"] = res.pop("compile_s")
+            rows.append(res)
+            print(
+                f"{case:13s} N={res['n_fluid']:8d} threads={threads}: "
+                f"{res['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
+                f"{res['ms_per_step']:8.2f} ms/step, "
+                f"warm start {res['warm_compile_s']:.1f} s",
+                flush=True,
+            )
     (out / "bench.json").write_text(json.dumps({"rows": rows, "fields": FIELDS}, indent=1))
     (out / "bench.md").write_text(markdown(rows))
     plot(rows, out / "scaling.png")

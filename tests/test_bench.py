@@ -37,3 +37,21 @@ def test_bench_quick(tmp_path) -> None:
     assert row["bytes_per_particle"] > 0 and row["warm_compile_s"] > 0
     assert (tmp_path / "bench.md").read_text().startswith("| case |")
     assert (tmp_path / "scaling.png").stat().st_size > 1000
+
+
+def test_bench_rejects_a_size_too_coarse_for_the_case(tmp_path) -> None:
+    # 1000 fluid particles in the HD channel: spacing 6 cm, under 2 across a metaball
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    res = subprocess.run(
+        [sys.executable, "-m", "bench", "--sizes", "1000", "--cases", "sea_snake_hd"]
+        + ["--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "sea_snake_hd at 1000" in lines[0] and "fluid.spacing" in lines[0]
+    assert not (tmp_path / "bench.json").exists()
