@@ -29,11 +29,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import imageio.v3 as iio
 import numpy as np
 import taichi as ti
 
 from .config import ConfigError
+from .outputs import write_png
 from .particles import BODY, FLUID
 from .simulation import Simulation
 
@@ -451,8 +451,7 @@ class FrameWriter:
         t0 = time.perf_counter()
         img8 = self.render()
         if self.frames_dir is not None and self.cfg.frames:
-            # zlib level 1: 3x faster than the default 6, files ~25% larger
-            iio.imwrite(self.frames_dir / f"frame_{self.count:06d}.png", img8, compress_level=1)
+            write_png(self.frames_dir / f"frame_{self.count:06d}.png", img8)
         if self._writer is None:
             self._writer = self._open_video()
         self._writer.send(img8)

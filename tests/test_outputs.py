@@ -1,12 +1,16 @@
 """The run folder: names that scripts rely on, snapshots, PLY, and a missing driver."""
 
+import io
 import json
 
+import imageio.v3 as iio
 import numpy as np
+import pytest
 from conftest import SCENES
 
 from snake_taichi import render
 from snake_taichi.cli import main
+from snake_taichi.outputs import encode_png
 
 RUN_KEYS = (
     "scene",
@@ -101,3 +105,12 @@ def test_missing_vulkan_stops_before_simulating(tmp_path, capsys, monkeypatch) -
     assert code == 2 and len(err) == 1
     assert "mesa-vulkan-drivers" in err[0] and "--no-render" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (7, 13), (64, 320)])
+def test_png_frames_decode_to_the_same_pixels(shape) -> None:
+    # our encoder (filter 0, zlib 1) read back by an independent decoder (Pillow)
+    img = np.random.default_rng(3).integers(0, 256, size=(*shape, 3), dtype=np.uint8)
+    img[: shape[0] // 2] = (15, 18, 26)  # a flat band, as the background is
+    back = iio.imread(io.BytesIO(encode_png(img)), extension=".png")
+    assert back.dtype == np.uint8 and np.array_equal(back, img)

@@ -137,6 +137,8 @@ def test_run_writes_video_frames_and_plots(tmp_path) -> None:
     )
     frames = sorted((out / "frames").glob("frame_*.png"))
     assert len(frames) == 11  # t = 0, 0.05, ..., 0.5
+    assert iio.imread(frames[-1]).shape == (32, 320, 3)
+    assert not list((out / "frames").glob("*.tmp"))
     count, size = decode(out / "swim.mp4")
     assert count == 11 and size == (320, 32)
     thrust = iio.imread(out / "thrust.png")
