@@ -178,8 +178,7 @@ def render_cost(sim, frames: int = 10) -> float | None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         fw = FrameWriter(sim, Path(tmp))
-        fw.maybe_render()
-        fw.render_s, fw.rendered = 0.0, 0
+        fw.maybe_render()  # compiles the paint kernels; ms_per_frame leaves it out
         for _ in range(frames):
             fw.next_t = 0.0
             fw.maybe_render()

@@ -340,7 +340,8 @@ class FrameWriter:
             self.frames_dir.mkdir(exist_ok=True)
         self.segment = VIDEO if not resume else f"swim_part{int(time.time())}.mp4"
         self._writer = None
-        self.render_s = 0.0
+        self.render_s = 0.0  # frames after the first, s
+        self.first_s = 0.0
         self.rendered = 0
 
     def attach(self, sim: Simulation) -> None:
@@ -457,12 +458,19 @@ class FrameWriter:
         self._writer.send(img8)
         self.count += 1
         self.next_t = self.count / self.cfg.fps
-        self.render_s += time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0
+        if self.rendered == 0:
+            self.first_s = elapsed  # includes compiling the paint kernels
+        else:
+            self.render_s += elapsed
         self.rendered += 1
 
     def ms_per_frame(self) -> float:
-        """Mean wall milliseconds per rendered frame (drawing, readback, encode, PNG)."""
-        return 1e3 * self.render_s / self.rendered if self.rendered else 0.0
+        """Mean wall milliseconds per rendered frame (paint, readback, PNG, H.264); the
+        first frame, which compiles the paint kernels, only when it is the only one."""
+        if self.rendered > 1:
+            return 1e3 * self.render_s / (self.rendered - 1)
+        return 1e3 * self.first_s if self.rendered else 0.0
 
     def close(self) -> None:
         """Finish the video; a resumed run's segment is appended to swim.mp4."""
