@@ -195,12 +195,39 @@ class Bodies:
                 cols["sk_hi"].append(int(sk[-1]) + 1 if len(sk) else 0)
             k0 += nb
         self.omega_spring = omega_max
+        # one kernel stores every column (a from_numpy per field is a kernel each, ~20 ms
+        # of every start): the f32 and i32 columns side by side, vectors over dim columns
+        blocks: dict[bool, list[np.ndarray]] = {True: [], False: []}
+        self._columns: dict[bool, list[tuple[ti.Field, int, int]]] = {True: [], False: []}
         for name, values in cols.items():
-            arr = np.asarray(values)
             field = getattr(self, name)
-            field.from_numpy(arr.astype(np.float32 if field.dtype == ti.f32 else np.int32))
-        self.phi.fill(0.0)
-        self.omega.fill(0.0)
+            real = field.dtype == ti.f32
+            arr = np.asarray(values).reshape(self.n, -1)
+            self._columns[real].append((field, sum(b.shape[1] for b in blocks[real]), arr.shape[1]))
+            blocks[real].append(arr)
+        self._store(
+            np.concatenate(blocks[True], axis=1).astype(np.float32),
+            np.concatenate(blocks[False], axis=1).astype(np.int32),
+        )
+
+    @ti.kernel
+    def _store(
+        self,
+        f: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        i: ti.types.ndarray(dtype=ti.i32, ndim=2),
+    ):
+        """The metaballs' constants and initial state from :meth:`_load`'s columns."""
+        for k in range(self.n):
+            for field, col, width in ti.static(self._columns[True]):
+                if ti.static(width == 1):
+                    field[k] = f[k, col]
+                else:
+                    for d in ti.static(range(width)):
+                        field[k][d] = f[k, col + d]
+            for field, col, _ in ti.static(self._columns[False]):
+                field[k] = i[k, col]
+            self.phi[k] = 0.0
+            self.omega[k] = 0.0
 
     def dt_limit(self) -> float:
         """Largest stable step for the springs and contacts, s (inf without bodies)."""

@@ -27,11 +27,14 @@ def sigma(kind: str, dim: int) -> float:
 
 def shape_numpy(kind: str, q: np.ndarray) -> np.ndarray:
     """The 2D/3D kernel shape f(q) of ``cubic_f`` / ``wendland_f`` on numpy arrays (set-up)."""
+    # products, not powers: numpy's pow is several times slower, and the Akinci volumes
+    # of a resolved snake evaluate this for millions of pairs at set-up
     if kind == "cubic":
-        return np.where(
-            q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0)
-        )
-    return np.clip(1 - 0.5 * q, 0, None) ** 4 * (1 + 2 * q)
+        a, b = np.maximum(2.0 - q, 0.0), np.maximum(1.0 - q, 0.0)
+        return 0.25 * a * a * a - b * b * b
+    t = np.maximum(1.0 - 0.5 * q, 0.0)
+    t2 = t * t
+    return t2 * t2 * (1.0 + 2.0 * q)
 
 
 @ti.func

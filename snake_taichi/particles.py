@@ -50,24 +50,54 @@ class Particles:
         self._mass = ti.field(ti.f32, n)
 
     def load(self, layout) -> None:
-        """Copy an initial :class:`~snake_taichi.layout.Layout` into the fields."""
-        self.x.from_numpy(layout.x.astype(np.float32))
-        self.v.from_numpy(layout.v.astype(np.float32))
-        self.rho.from_numpy(layout.rho.astype(np.float32))
-        self.pid.from_numpy(np.arange(self.n, dtype=np.int32))
-        self.kind.from_numpy(layout.kind.astype(np.int32))
-        self.mass.from_numpy(layout.mass.astype(np.float32))
-        self.owner.from_numpy(layout.owner.astype(np.int32))
-        self.offset.from_numpy(layout.offset.astype(np.float32))
-        self.link.from_numpy(layout.link.astype(np.int32))
-        self.where.from_numpy(np.arange(self.n, dtype=np.int32))
-        self.a.fill(0.0)
-        self.drho.fill(0.0)
-        self.p.fill(0.0)
-        self.pr.fill(0.0)
-        self.irho.fill(0.0)
-        self.vw.fill(0.0)
-        self.fb.fill(0.0)
+        """Copy an initial :class:`~snake_taichi.layout.Layout` into the fields.
+
+        One kernel for all of them: each ``from_numpy`` or ``fill`` is a Taichi kernel
+        of its own, instantiated per field, and costs ~20 ms of every (warm) start.
+        """
+        f32, i32 = np.float32, np.int32
+        self._load(
+            layout.x.astype(f32),
+            layout.v.astype(f32),
+            layout.offset.astype(f32),
+            layout.rho.astype(f32),
+            layout.mass.astype(f32),
+            layout.kind.astype(i32),
+            layout.owner.astype(i32),
+            layout.link.astype(i32),
+        )
+
+    @ti.kernel
+    def _load(
+        self,
+        x: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        v: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        offset: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        rho: ti.types.ndarray(dtype=ti.f32, ndim=1),
+        mass: ti.types.ndarray(dtype=ti.f32, ndim=1),
+        kind: ti.types.ndarray(dtype=ti.i32, ndim=1),
+        owner: ti.types.ndarray(dtype=ti.i32, ndim=1),
+        link: ti.types.ndarray(dtype=ti.i32, ndim=1),
+    ):
+        for i in range(self.n):
+            for d in ti.static(range(self.dim)):
+                self.x[i][d] = x[i, d]
+                self.v[i][d] = v[i, d]
+                self.offset[i][d] = offset[i, d]
+            self.rho[i] = rho[i]
+            self.mass[i] = mass[i]
+            self.kind[i] = kind[i]
+            self.owner[i] = owner[i]
+            self.link[i] = link[i]
+            self.pid[i] = i
+            self.where[i] = i
+            self.a[i] = ti.Vector.zero(ti.f32, self.dim)
+            self.vw[i] = ti.Vector.zero(ti.f32, self.dim)
+            self.fb[i] = ti.Vector.zero(ti.f32, self.dim)
+            self.drho[i] = 0.0
+            self.p[i] = 0.0
+            self.pr[i] = 0.0
+            self.irho[i] = 0.0
 
     @ti.func
     def permute(self, order: ti.template()):
