@@ -196,18 +196,21 @@ class Bodies:
             k0 += nb
         self.omega_spring = omega_max
         # one kernel stores every column (a from_numpy per field is a kernel each, ~20 ms
-        # of every start): the f32 and i32 columns side by side, vectors over dim columns
-        blocks: dict[bool, list[np.ndarray]] = {True: [], False: []}
-        self._columns: dict[bool, list[tuple[ti.Field, int, int]]] = {True: [], False: []}
+        # of every start): the f32 and the i32 fields side by side in one table each, a
+        # vector field over dim columns; _columns holds (field, first column, width)
+        tables: dict[str, list[np.ndarray]] = {"f32": [], "i32": []}
+        self._columns: dict[str, list[tuple[ti.Field, int, int]]] = {"f32": [], "i32": []}
+        width = {"f32": 0, "i32": 0}
         for name, values in cols.items():
             field = getattr(self, name)
-            real = field.dtype == ti.f32
+            dtype = "f32" if field.dtype == ti.f32 else "i32"
             arr = np.asarray(values).reshape(self.n, -1)
-            self._columns[real].append((field, sum(b.shape[1] for b in blocks[real]), arr.shape[1]))
-            blocks[real].append(arr)
+            self._columns[dtype].append((field, width[dtype], arr.shape[1]))
+            tables[dtype].append(arr)
+            width[dtype] += arr.shape[1]
         self._store(
-            np.concatenate(blocks[True], axis=1).astype(np.float32),
-            np.concatenate(blocks[False], axis=1).astype(np.int32),
+            np.concatenate(tables["f32"], axis=1).astype(np.float32),
+            np.concatenate(tables["i32"], axis=1).astype(np.int32),
         )
 
     @ti.kernel
@@ -218,13 +221,13 @@ class Bodies:
     ):
         """The metaballs' constants and initial state from :meth:`_load`'s columns."""
         for k in range(self.n):
-            for field, col, width in ti.static(self._columns[True]):
+            for field, col, width in ti.static(self._columns["f32"]):
                 if ti.static(width == 1):
                     field[k] = f[k, col]
                 else:
                     for d in ti.static(range(width)):
                         field[k][d] = f[k, col + d]
-            for field, col, _ in ti.static(self._columns[False]):
+            for field, col, _ in ti.static(self._columns["i32"]):
                 field[k] = i[k, col]
             self.phi[k] = 0.0
             self.omega[k] = 0.0

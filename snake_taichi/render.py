@@ -403,18 +403,17 @@ class FrameWriter:
         """Pixels (x0, x1, y0, y1) of a box around every metaball's falloff (2R): the
         whole axis where the chain crosses or touches a periodic seam (it then shows at
         both ends); empty without bodies."""
-        b, v, sim = self.sim.bodies, self.view, self.sim
+        b, v = self.sim.bodies, self.view
         if not b.active:
             return 0, 0, 0, 0
         x, reach = b.X.to_numpy().astype(np.float64), 2.0 * float(b.R.to_numpy().max())
         box: list[int] = []
         for a, pixels in ((0, v.width), (1, v.height)):
-            c, lower, length = x[:, a], sim.lower[a], sim.upper[a] - sim.lower[a]
-            periodic = sim.modes[2 * a] == "periodic"
-            if periodic:
+            c, lower, length = x[:, a], b.lower[a], b.length[a]
+            if b.periodic[a]:
                 c = lower + (c - lower) % length
             lo, hi = c.min() - reach, c.max() + reach
-            if periodic and (hi - lo > 0.5 * length or lo < lower or hi > lower + length):
+            if b.periodic[a] and (hi - lo > 0.5 * length or lo < lower or hi > lower + length):
                 box += [0, pixels]
                 continue
             p0 = math.floor((lo - v.origin[a]) * v.scale)
