@@ -40,6 +40,7 @@ class FluidModel:
         self.gamma, self.inv_gamma = der.gamma, 1.0 / der.gamma
         self.alpha, self.nu = scene.sph.alpha, der.nu
         self.eta2 = ETA2 * der.h * der.h
+        self.m0 = der.mass  # every fluid particle's mass (and every wall particle's), kg
         self.continuity = scene.sph.density == "continuity"
         self.delta = scene.sph.delta
         self.clamp = scene.sph.clamp_negative_pressure
@@ -83,13 +84,23 @@ class FluidModel:
 
     # ------------------------------------------------------------ density
     @ti.func
-    def _sum_task(self, i, j, rij, r, acc: ti.template()):
-        acc += self.ps.mass[j] * self.W.w(r)
+    def mass_of(self, j, fluid_j: ti.template()):
+        """m_j, kg: the fluid particle mass when j is known to be fluid (not gathered)."""
+        m = self.m0
+        if ti.static(not fluid_j):
+            m = self.ps.mass[j]
+        return m
 
     @ti.func
-    def _wall_task(self, i, j, rij, r, acc: ti.template()):
+    def _sum_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+        acc += self.mass_of(j, fluid_j) * self.W.w(r)
+
+    @ti.func
+    def _wall_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         ps = self.ps
-        w = ti.select(ps.kind[j] == FLUID, self.W.w(r), 0.0)
+        w = self.W.w(r)
+        if ti.static(not fluid_j):
+            w = ti.select(ps.kind[j] == FLUID, w, 0.0)
         acc[0] += ps.p[j] * w + ps.rho[j] * self.g_vec().dot(rij) * w
         acc[1] += w
         for a in ti.static(range(self.dim)):
@@ -116,7 +127,7 @@ class FluidModel:
             if ps.kind[i] == FLUID:
                 if ti.static(not self.continuity):
                     rho = 0.0
-                    self.grid.for_each_neighbour(i, self._sum_task, rho)
+                    self.grid.for_each_neighbour_padded(i, self._sum_task, rho)
                     if ti.static(self.solid_in_density):
                         solid = self.bodies.kernel_density(i)
                         self.solid[i] = solid
@@ -146,15 +157,18 @@ class FluidModel:
 
     # ------------------------------------------------------------ forces
     @ti.func
-    def pair_accel(self, i, j, rij, r):
+    def pair_accel(self, i, j, rij, r, fluid_j: ti.template()):
         """Acceleration of fluid particle i due to particle j (any kind), m/s^2.
 
         Branch-free (kinds chosen with selects), so that the neighbour loop vectorises;
-        zero for j = i and outside the support, where grad W vanishes.
+        zero for j = i and outside the support, where grad W vanishes. With ``fluid_j``
+        (static) j's kind and mass are known and not gathered.
         """
         ps = self.ps
         rho_i, p_i = ps.rho[i], ps.p[i]
-        kj = ps.kind[j]
+        kj = FLUID
+        if ti.static(not fluid_j):
+            kj = ps.kind[j]
         body = kj == BODY
         # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
         # pushes, never pulls: tension is not mirrored
@@ -165,7 +179,7 @@ class FluidModel:
         inv = 1.0 / (rs * s2 * rsum)
         gw = (self.W.dw(r) * inv * s2 * rsum) * rij
         inv_r2e = inv * rs * rsum
-        mj = ps.mass[j]
+        mj = self.mass_of(j, fluid_j)
         res = -mj * pterm * gw
         vij = ps.v[i] - ps.vw[j]
         visc = mj
@@ -181,30 +195,35 @@ class FluidModel:
         return res
 
     @ti.func
-    def _force_task(self, i, j, rij, r, acc: ti.template()):
-        acc += self.pair_accel(i, j, rij, r)
+    def _force_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+        acc += self.pair_accel(i, j, rij, r, fluid_j)
 
     @ti.func
-    def _continuity_task(self, i, j, rij, r, acc: ti.template()):
+    def _continuity_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         ps = self.ps
-        kj = ps.kind[j]
-        vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), ps.v[j])
+        kj = FLUID
+        vj = ps.v[j]
+        if ti.static(not fluid_j):
+            kj = ps.kind[j]
+            vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), vj)
         rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, ps.rho[j]
         inv = 1.0 / (rs * s2 * rho_j)  # one division for 1/r, 1/(r^2 + eta^2) and 1/rho_j
         gw = (self.W.dw(r) * inv * s2 * rho_j) * rij
-        acc += ps.mass[j] * (ps.v[i] - vj).dot(gw)
+        mj = self.mass_of(j, fluid_j)
+        acc += mj * (ps.v[i] - vj).dot(gw)
         if ti.static(self.delta > 0.0):
             # diffuse only the departure from hydrostatics (Fourtakas et al. 2019)
             drho = ps.rho[i] - rho_j - self.hydro * rij.dot(self.g_vec())
             psi = 2.0 * drho * rij.dot(gw) * (inv * rs * rho_j)
-            share = self.delta * self.h * self.c0 * psi * ps.mass[j] * (inv * rs * s2)
+            share = self.delta * self.h * self.c0 * psi * mj * (inv * rs * s2)
             acc += ti.select(kj == FLUID, share, 0.0)
 
     @ti.func
-    def _reaction_task(self, b, i, rbi, r, acc: ti.template()):
-        ps = self.ps
-        if ps.kind[i] == FLUID:
-            acc -= ps.mass[i] * self.pair_accel(i, b, -rbi, r)
+    def _reaction_task(self, b, i, rbi, r, acc: ti.template(), fluid_i: ti.template()):
+        # a boundary particle's list and walk hold fluid only (the other loops, compiled
+        # for every particle, run empty for it)
+        if ti.static(fluid_i):
+            acc -= self.m0 * self.pair_accel(i, b, -rbi, r, False)
 
     @ti.func
     def update_forces(self):

@@ -7,6 +7,12 @@ order, and every floating-point sum over neighbours, is deterministic), a reorde
 the particle fields, and a list per particle of the particles within the list radius
 r_l = (1 + skin) * support, in stencil order.
 
+The sort key is the cell and the layer: fluid particles first (layer 0), then walls
+and boundary particles (layer 1), each layer in cell order. A list keeps its fluid
+neighbours apart from the others, so the pair loops over fluid neighbours know their
+kind and mass without reading them (two gathers of eight per pair), and the build
+finds each kind in its own layer's cells without reading kinds either.
+
 Cells are r_l/2 wide along axis 0 and r_l along the others (for r_l = 2h: h x 2h),
 numbered with axis 0 fastest. The cells a particle's neighbours can sit in are then
 rows of 5 consecutive cells along axis 0, and each row is one contiguous range of
@@ -33,6 +39,7 @@ from .particles import FLUID, Particles
 SCAN_BLOCK = 1024  # cells per block of the two-level prefix sum
 ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells are r_l/2)
 MOVED_BLOCK = 1024  # particles per block of the displacement reduction
+LIGHT_LANES = 32  # for_each_neighbour_padded runs its fluid loop in multiples of this
 
 
 @ti.data_oriented
@@ -73,16 +80,20 @@ class Grid:
         self.half_skin = 0.5 * skin * support  # displacement that invalidates the lists, m
         self.cap = int(cap)
         self.n_cells = math.prod(self.shape)
-        self.n_blocks = (self.n_cells + SCAN_BLOCK - 1) // SCAN_BLOCK
-        self.count = ti.field(ti.i32, self.n_cells)  # particles in each cell
-        self.start = ti.field(ti.i32, self.n_cells)  # first sorted index of each cell
-        self._fill = ti.field(ti.i32, self.n_cells)
+        self.n_keys = 2 * self.n_cells  # (layer, cell): fluid, then walls and boundaries
+        self.n_blocks = (self.n_keys + SCAN_BLOCK - 1) // SCAN_BLOCK
+        self.count = ti.field(ti.i32, self.n_keys)  # particles in each cell of each layer
+        self.start = ti.field(ti.i32, self.n_keys)  # first sorted index of each
+        self._fill = ti.field(ti.i32, self.n_keys)
         self._block = ti.field(ti.i32, self.n_blocks)
         self._cell = ti.field(ti.i32, n)
         self.order = ti.field(ti.i32, n)
         self.stride = self.cap + 1  # list slots per particle: cap, and one the build spills into
-        self.nbr = ti.field(ti.i32, n * self.stride)  # neighbour lists
-        self.n_nbr = ti.field(ti.i32, n)  # list length (> cap: the list overflowed)
+        # neighbour lists, and the slots a padded loop may read past the last one
+        self.nbr = ti.field(ti.i32, n * self.stride + LIGHT_LANES)
+        self.far = float(reach)  # where padded entries sit: r_l, beyond the support, m
+        self.n_nbr = ti.field(ti.i32, n)  # fluid neighbours, listed from the front
+        self.n_other = ti.field(ti.i32, n)  # the others, from the back (sum > cap: overflow)
         self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
@@ -106,19 +117,20 @@ class Grid:
 
     @ti.func
     def sort(self, x: ti.template()):
-        """Counting sort of positions ``x`` by cell into ``order`` (stable by pid in a cell)."""
+        """Counting sort of positions ``x`` by layer and cell into ``order`` (stable by
+        pid in a cell)."""
         ps = self.ps
-        for c in range(self.n_cells):
+        for c in range(self.n_keys):
             self.count[c] = 0
             self._fill[c] = 0
         for i in range(ps.n):
-            c = self.flat(self.cell_of(x[i]))
+            c = self.flat(self.cell_of(x[i])) + ti.select(ps.kind[i] == FLUID, 0, self.n_cells)
             self._cell[i] = c
             ti.atomic_add(self.count[c], 1)
         # exclusive prefix sum in two levels: block sums, serial scan of blocks, fill
         for b in range(self.n_blocks):
             s = 0
-            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.n_cells)):
+            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.n_keys)):
                 s += self.count[c]
             self._block[b] = s
         acc = 0
@@ -129,14 +141,14 @@ class Grid:
             acc += s
         for b in range(self.n_blocks):
             s = self._block[b]
-            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.n_cells)):
+            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.n_keys)):
                 self.start[c] = s
                 s += self.count[c]
         for i in range(ps.n):
             c = self._cell[i]
             self.order[self.start[c] + ti.atomic_add(self._fill[c], 1)] = i
         # stable order inside each cell: insertion sort by original id
-        for c in range(self.n_cells):
+        for c in range(self.n_keys):
             s0 = self.start[c]
             for k in range(s0 + 1, s0 + self.count[c]):
                 item = self.order[k]
@@ -174,27 +186,37 @@ class Grid:
     @ti.func
     def build_lists(self, x: ti.template()):
         """Each particle's list: the particles within r_l of it at positions ``x``, in
-        stencil order (walls and boundary particles list fluid only: their passes need
-        nothing else); ``x_ref`` = ``x``."""
+        stencil order, the fluid from the front of its slots and the others from the
+        back (walls and boundary particles list fluid only: their passes need nothing
+        else); ``x_ref`` = ``x``."""
         ps = self.ps
         self.overflowed[None] = 0
         for i in range(ps.n):
             xi = x[i]
             ci = self.cell_of(xi)
-            base, cnt = i * self.stride, 0
-            fluid_i = ps.kind[i] == FLUID
+            base, nf, nb = i * self.stride, 0, 0
+            # branch-free compaction: always store into the next free slot, advance only
+            # when j is inside. The back's slots meet the front's only once nf + nb > cap,
+            # and then the particle walks the cells instead.
             for s in range(self.n_rows):
                 for part in range(self.n_parts(ci)):
-                    j0, j1, shift = self.row_range(ci, s, part)
+                    j0, j1, shift = self.row_range(ci, s, part, 0)
                     for j in range(j0, j1):
                         rij = xi - x[j] - shift  # x is what the cells were sorted by
-                        # branch-free compaction: always store, advance only when inside
-                        self.nbr[base + ti.min(cnt, self.cap)] = j
-                        near = rij.norm_sqr() < self.reach2
-                        cnt += ti.select(near and (fluid_i or ps.kind[j] == FLUID), 1, 0)
-            self.n_nbr[i] = cnt
+                        self.nbr[base + ti.min(nf, self.cap)] = j
+                        nf += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+            if ps.kind[i] == FLUID:
+                for s in range(self.n_rows):
+                    for part in range(self.n_parts(ci)):
+                        j0, j1, shift = self.row_range(ci, s, part, 1)
+                        for j in range(j0, j1):
+                            rij = xi - x[j] - shift
+                            self.nbr[base + self.cap - ti.min(nb, self.cap)] = j
+                            nb += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+            self.n_nbr[i] = nf
+            self.n_other[i] = nb
             self.x_ref[i] = xi
-            if cnt > self.cap:
+            if nf + nb > self.cap:
                 ti.atomic_add(self.overflowed[None], 1)
 
     @ti.func
@@ -223,8 +245,9 @@ class Grid:
         return bool(self.moved[None] > self.half_skin)
 
     @ti.func
-    def row_range(self, ci, s, part):
-        """Sorted-index range [j0, j1) of stencil row ``s`` around cell ci.
+    def row_range(self, ci, s, part, layer):
+        """Sorted-index range [j0, j1) of stencil row ``s`` around cell ci in ``layer``
+        (0: fluid, 1: walls and boundary particles).
 
         Rows are numbered 0 .. ``n_rows`` - 1. Each spans cells ci[0] +- ROW_REACH along
         axis 0 and offsets axes 1..d-1 by -1, 0 or +1 (wrapped on periodic axes). ``part``
@@ -261,10 +284,11 @@ class Grid:
             shift[0] = self.length[0]
         j0, j1 = 0, 0
         if ok and lo <= hi:
+            first = layer * self.n_cells
             cj[0] = lo
-            j0 = self.start[self.flat(cj)]
+            j0 = self.start[first + self.flat(cj)]
             cj[0] = hi
-            c = self.flat(cj)
+            c = first + self.flat(cj)
             j1 = self.start[c] + self.count[c]
         return j0, j1, shift
 
@@ -279,42 +303,80 @@ class Grid:
 
     @ti.func
     def walk(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc)`` for the j within r_l of i, walking the cells.
+        """Call ``task(i, j, rij, r, acc, fluid_j)`` for the j within r_l of i that its
+        list would hold, walking the cells.
 
         ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
         hold the particles where they were at the rebuild; every j within the kernel
         support of i now was within support + skin * support / 2 < r_l of x_i then, so
         the stencil around i's current cell still finds it.
         """
+        self._walk_layer(i, 0, task, acc)
+        if self.ps.kind[i] == FLUID:
+            self._walk_layer(i, 1, task, acc)
+
+    @ti.func
+    def _walk_layer(self, i, layer: ti.template(), task: ti.template(), acc: ti.template()):
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
         for s in range(self.n_rows):
             for part in range(self.n_parts(ci)):
-                j0, j1, _ = self.row_range(ci, s, part)
+                j0, j1, _ = self.row_range(ci, s, part, layer)
                 for j in range(j0, j1):
                     rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                     r2 = rij.norm_sqr()
                     if r2 < self.reach2:
-                        task(i, j, rij, ti.sqrt(r2), acc)
+                        task(i, j, rij, ti.sqrt(r2), acc, layer == 0)
 
     @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc)`` for every j in i's list (i included).
+        """Call ``task(i, j, rij, r, acc, fluid_j)`` for every j in i's list (i included).
 
         The list holds every particle within the kernel support of i and some up to
         r_l away: tasks must vanish beyond the support, as kernel-weighted sums do.
-        ``rij = x_i - x_j`` uses the nearest periodic image. The loop has no branch, so
-        LLVM vectorises it (8 neighbours per iteration, gathered). A particle whose list
-        overflowed walks the grid instead.
+        ``rij = x_i - x_j`` uses the nearest periodic image. ``fluid_j`` is static: True
+        over the fluid neighbours, whose kind and mass a task may take as known rather
+        than gather, False over the others (walls and boundary particles, which only a
+        fluid particle's list holds). Each loop has no branch, so LLVM vectorises it
+        (8 neighbours at a time, gathered). A particle whose list overflowed walks the
+        grid instead.
         """
-        if self.n_nbr[i] > self.cap:
+        self._list_loops(i, task, acc, 1)
+
+    @ti.func
+    def for_each_neighbour_padded(self, i, task: ti.template(), acc: ti.template()):
+        """:meth:`for_each_neighbour` for a light task: the fluid loop runs in whole
+        multiples of ``LIGHT_LANES`` entries, the extra ones placed at r_l (beyond the
+        support, where tasks vanish).
+
+        LLVM runs a light loop 32 entries per iteration (8 lanes, interleaved 4 times)
+        and the rest one at a time, so a list of ~25 would run scalar throughout;
+        padded, it runs as one vector iteration (the HD snake's summation density 1.6x
+        faster). Heavy tasks (forces, continuity) run 8 at a time and get slower.
+        """
+        self._list_loops(i, task, acc, LIGHT_LANES)
+
+    @ti.func
+    def _list_loops(self, i, task: ti.template(), acc: ti.template(), lanes: ti.template()):
+        if self.n_nbr[i] + self.n_other[i] > self.cap:
             self.walk(i, task, acc)
         else:
             ps = self.ps
             xi = ps.x[i]
-            base = i * self.stride
-            for k in range(self.n_nbr[i]):
-                j = self.nbr[base + k]
+            base, nf = i * self.stride, self.n_nbr[i]
+            if ti.static(lanes == 1):
+                for k in range(base, base + nf):
+                    j = self.nbr[k]
+                    rij = self.nearest_image(xi - ps.x[j])
+                    task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            else:
+                far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
+                for k in range(base, base + (nf + lanes - 1) // lanes * lanes):
+                    j = self.nbr[k]  # past the list: a stale entry (a valid index) or 0
+                    rij = ti.select(k < base + nf, self.nearest_image(xi - ps.x[j]), far)
+                    task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            for k in range(base + self.stride - self.n_other[i], base + self.stride):
+                j = self.nbr[k]
                 rij = self.nearest_image(xi - ps.x[j])
-                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc)
+                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, False)

@@ -155,12 +155,14 @@ class Painter:
         self.image = ti.Vector.field(4, ti.u8, (view.width, view.height))
 
     @ti.func
-    def _vorticity_task(self, i, j, rij, r, acc: ti.template()):
+    def _vorticity_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         ps = self.ps
-        if ps.kind[j] == FLUID and j != i:
-            g = self.sim.kernel.grad(rij, r)
-            dv = ps.v[j] - ps.v[i]
-            acc += ps.mass[j] / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
+        g = self.sim.kernel.grad(rij, r)
+        dv = ps.v[j] - ps.v[i]  # zero for j = i
+        w = ps.mass[j] / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
+        if ti.static(not fluid_j):
+            w = ti.select(ps.kind[j] == FLUID, w, 0.0)
+        acc += w
 
     @ti.kernel
     def fill(self):

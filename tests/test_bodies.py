@@ -385,8 +385,10 @@ def test_buoyancy(ratio: float, sign: int) -> None:
     assert sign * dy > 0.02
 
 
-@pytest.mark.parametrize("coupling", ["boundary", "kernel"])
-def test_snake_swims_head_first(coupling: str) -> None:
+def swim_for_3s(coupling: str) -> tuple[float, int]:
+    """The coarse snake's COM drift along x over 3 s (m), checking every 25 steps that
+    its metaballs never overlap and (boundary mode) that no fluid enters them; and how
+    many of those fluid checks ran."""
     scene = preset(
         "sea_snake",
         bodies__0__coupling=coupling,
@@ -417,10 +419,25 @@ def test_snake_swims_head_first(coupling: str) -> None:
                 assert np.all(dist >= radii[None, :] - 0.25 * dx)
                 inside_checks += 1
     x1 = np.average(sim.metaballs()["X"][:, 0], weights=sim.metaballs()["M"])
-    # head first: +x. The paper's metaballs are 80x denser than water, so the speed
-    # is small (mm/s); we test its sign against the ~1e-5 m noise of the COM.
-    assert x1 - x0 > 1e-3
-    assert coupling == "kernel" or inside_checks > 10
+    return x1 - x0, inside_checks
+
+
+def test_snake_swims_head_first() -> None:
+    # head first: +x. The paper's metaballs are 80x denser than water, so the speed is
+    # small (mm/s): 3 to 6 mm in 3 s over runs whose initial positions differ by 1e-7 m,
+    # against a 1 mm bound.
+    drift, inside_checks = swim_for_3s("boundary")
+    assert drift > 1e-3
+    assert inside_checks > 10
+
+
+def test_kernel_mode_snake_stays_stable_and_apart() -> None:
+    # Kernel mode's drift over 3 s is set by the flow's chaos, not by the gait: runs
+    # whose initial positions differ by 1e-7 m ended 4.9 mm behind to 14.5 mm ahead
+    # (docs/physics.md, section 5). What holds is that the run stays stable, the
+    # metaballs apart (both checked every step or 25 steps) and the body near its start.
+    drift, _ = swim_for_3s("kernel")
+    assert abs(drift) < 0.05
 
 
 def small_swimmer(gain: float, heading: float) -> Scene:

@@ -6,7 +6,7 @@ import taichi as ti
 
 from snake_taichi import backend
 from snake_taichi.grid import Grid
-from snake_taichi.particles import Particles
+from snake_taichi.particles import BODY, FLUID, WALL, Particles
 
 
 @ti.data_oriented
@@ -21,7 +21,7 @@ class NeighbourProbe:
         self.ids2 = ti.field(ti.i64, n)
 
     @ti.func
-    def _task(self, i, j, rij, r, acc: ti.template()):
+    def _task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         # the lists reach past the support (the skin): count only j within it, as
         # kernel-weighted tasks do by vanishing there
         pid = ti.cast(self.grid.ps.pid[j], ti.i64) * ti.select(r < self.support, 1, 0)
@@ -159,6 +159,61 @@ def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic) -> 
     assert not grid.needs_rebuild()
     grid.ps.x[0] = grid.ps.x[0] + ti.Vector([0.0, 1.01 * half])
     assert displacement.measure() > half and grid.needs_rebuild()
+
+
+@ti.data_oriented
+class KindProbe:
+    """Per particle: neighbours within the support passed as fluid and as not fluid,
+    and how many of them were passed with the wrong flag for their kind."""
+
+    def __init__(self, grid: Grid, support: float) -> None:
+        self.grid, self.support = grid, support
+        self.counts = ti.Vector.field(3, ti.i32, grid.ps.n)
+
+    @ti.func
+    def _task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+        inside = ti.select(r < self.support, 1, 0)
+        is_fluid = ti.select(self.grid.ps.kind[j] == FLUID, 1, 0)
+        if ti.static(fluid_j):
+            acc += ti.Vector([inside, 0, 1 - is_fluid])
+        else:
+            acc += ti.Vector([0, inside, is_fluid])
+
+    @ti.kernel
+    def run(self):
+        for i in range(self.grid.ps.n):
+            acc = ti.Vector([0, 0, 0])
+            self.grid.for_each_neighbour(i, self._task, acc)
+            self.counts[self.grid.ps.pid[i]] = acc
+
+
+@pytest.mark.parametrize("cap", [64, 6])
+def test_lists_split_fluid_from_walls_and_boundaries(cap: int) -> None:
+    # fluid neighbours come flagged as fluid (the pair loops then read neither kind nor
+    # mass), the others unflagged; walls and boundary particles see only the fluid.
+    # cap = 6 makes most particles overflow and walk the cells, which must agree.
+    rng = np.random.default_rng(17)
+    x = configurations()["uniform"]
+    kind = rng.choice([FLUID, WALL, BODY], size=len(x), p=[0.6, 0.2, 0.2]).astype(np.int32)
+    support = 0.07
+    backend.init("cpu")
+    ps = Particles(len(x), 2)
+    ps.x.from_numpy(x.astype(np.float32))
+    ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
+    ps.kind.from_numpy(kind)
+    grid = Grid(ps, (0.0, 0.0), (1.0, 1.0), support, (False, False), skin=0.25, cap=cap)
+    grid.rebuild()
+    assert (grid.overflowed[None] > 100) == (cap == 6)
+    assert np.all(np.diff(ps.kind.to_numpy() != FLUID) >= 0)  # fluid first, then the rest
+    probe = KindProbe(grid, support)
+    probe.run()
+    got = probe.counts.to_numpy()
+    x32 = x.astype(np.float32).astype(np.float64)
+    near = ((x32[:, None, :] - x32[None, :, :]) ** 2).sum(axis=2) < support**2
+    fluid = kind == FLUID
+    assert np.array_equal(got[:, 0], near[:, fluid].sum(axis=1))
+    assert np.array_equal(got[:, 1], np.where(fluid, near[:, ~fluid].sum(axis=1), 0))
+    assert not got[:, 2].any()
 
 
 def test_overflowing_lists_fall_back_to_the_grid() -> None:
