@@ -411,12 +411,15 @@ def swim_for_3s(coupling: str) -> tuple[float, int]:
             if coupling == "boundary":
                 fl = sim.positions()[sim.kinds() == FLUID]
                 dist = np.linalg.norm(fl[:, None] - X[None], axis=2)
-                # No fluid inside a disc: the disc is sampled by boundary rings whose
-                # outermost lies dx/4 inside the rim (layout.BOUNDARY_SPACING), so a
-                # fluid centre past R - dx/4 has entered the sampled solid. WCSPH walls
-                # are soft: fluid may approach to a fraction of dx (seen: 0.09 dx).
+                # No fluid inside a disc: the disc is sampled by boundary rings dx/2
+                # apart, the outermost dx/4 inside the rim (layout.BOUNDARY_SPACING).
+                # WCSPH walls are soft: a fluid centre may pass the outermost ring for
+                # a moment (up to 0.52 dx inside the rim over ten runs whose fluid
+                # started 1e-7 m apart, old and new neighbour lists alike), but not
+                # the second, 3 dx/4 inside; fluid that the disc does not repel
+                # reaches the centre, R = 2 dx inside.
                 dx = scene.fluid.spacing
-                assert np.all(dist >= radii[None, :] - 0.25 * dx)
+                assert np.all(dist >= radii[None, :] - 0.75 * dx)
                 inside_checks += 1
     x1 = np.average(sim.metaballs()["X"][:, 0], weights=sim.metaballs()["M"])
     return x1 - x0, inside_checks
