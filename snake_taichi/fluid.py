@@ -220,10 +220,11 @@ class FluidModel:
 
     @ti.func
     def _reaction_task(self, b, i, rbi, r, acc: ti.template(), fluid_i: ti.template()):
-        # a boundary particle's list and walk hold fluid only (the other loops, compiled
-        # for every particle, run empty for it)
+        # a boundary particle's list holds fluid only; its walk reads the kinds
         if ti.static(fluid_i):
             acc -= self.m0 * self.pair_accel(i, b, -rbi, r, False)
+        elif self.ps.kind[i] == FLUID:
+            acc -= self.ps.mass[i] * self.pair_accel(i, b, -rbi, r, False)
 
     @ti.func
     def update_forces(self):

@@ -303,31 +303,28 @@ class Grid:
 
     @ti.func
     def walk(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc, fluid_j)`` for the j within r_l of i that its
-        list would hold, walking the cells.
+        """Call ``task(i, j, rij, r, acc, False)`` for the j within r_l of i that its list
+        would hold, walking the cells (the fluid layer's, and for a fluid particle the
+        other layer's too).
 
         ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
         hold the particles where they were at the rebuild; every j within the kernel
         support of i now was within support + skin * support / 2 < r_l of x_i then, so
-        the stencil around i's current cell still finds it.
+        the stencil around i's current cell still finds it. One call of the task (kind
+        read) serves both layers: fewer inlined copies to compile for a rare path.
         """
-        self._walk_layer(i, 0, task, acc)
-        if self.ps.kind[i] == FLUID:
-            self._walk_layer(i, 1, task, acc)
-
-    @ti.func
-    def _walk_layer(self, i, layer: ti.template(), task: ti.template(), acc: ti.template()):
         ps = self.ps
         xi = ps.x[i]
         ci = self.cell_of(xi)
-        for s in range(self.n_rows):
-            for part in range(self.n_parts(ci)):
-                j0, j1, _ = self.row_range(ci, s, part, layer)
-                for j in range(j0, j1):
-                    rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
-                    r2 = rij.norm_sqr()
-                    if r2 < self.reach2:
-                        task(i, j, rij, ti.sqrt(r2), acc, layer == 0)
+        for layer in range(ti.select(ps.kind[i] == FLUID, 2, 1)):
+            for s in range(self.n_rows):
+                for part in range(self.n_parts(ci)):
+                    j0, j1, _ = self.row_range(ci, s, part, layer)
+                    for j in range(j0, j1):
+                        rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
+                        r2 = rij.norm_sqr()
+                        if r2 < self.reach2:
+                            task(i, j, rij, ti.sqrt(r2), acc, False)
 
     @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
@@ -337,8 +334,9 @@ class Grid:
         r_l away: tasks must vanish beyond the support, as kernel-weighted sums do.
         ``rij = x_i - x_j`` uses the nearest periodic image. ``fluid_j`` is static: True
         over the fluid neighbours, whose kind and mass a task may take as known rather
-        than gather, False over the others (walls and boundary particles, which only a
-        fluid particle's list holds). Each loop has no branch, so LLVM vectorises it
+        than gather, False where the task must read them: over the others (walls and
+        boundary particles, which only a fluid particle's list holds), and over every
+        neighbour of a particle that walks the cells. Each loop has no branch, so LLVM vectorises it
         (8 neighbours at a time, gathered). A particle whose list overflowed walks the
         grid instead.
         """

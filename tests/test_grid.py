@@ -163,8 +163,8 @@ def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic) -> 
 
 @ti.data_oriented
 class KindProbe:
-    """Per particle: neighbours within the support passed as fluid and as not fluid,
-    and how many of them were passed with the wrong flag for their kind."""
+    """Per particle: fluid and other neighbours within the support (by their kind), and
+    how many neighbours were passed as fluid that are not."""
 
     def __init__(self, grid: Grid, support: float) -> None:
         self.grid, self.support = grid, support
@@ -174,10 +174,10 @@ class KindProbe:
     def _task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         inside = ti.select(r < self.support, 1, 0)
         is_fluid = ti.select(self.grid.ps.kind[j] == FLUID, 1, 0)
+        wrong = 0
         if ti.static(fluid_j):
-            acc += ti.Vector([inside, 0, 1 - is_fluid])
-        else:
-            acc += ti.Vector([0, inside, is_fluid])
+            wrong = 1 - is_fluid
+        acc += ti.Vector([inside * is_fluid, inside * (1 - is_fluid), wrong])
 
     @ti.kernel
     def run(self):
@@ -190,8 +190,9 @@ class KindProbe:
 @pytest.mark.parametrize("cap", [64, 6])
 def test_lists_split_fluid_from_walls_and_boundaries(cap: int) -> None:
     # fluid neighbours come flagged as fluid (the pair loops then read neither kind nor
-    # mass), the others unflagged; walls and boundary particles see only the fluid.
-    # cap = 6 makes most particles overflow and walk the cells, which must agree.
+    # mass), and nothing else does; walls and boundary particles see only the fluid.
+    # cap = 6 makes most particles overflow and walk the cells (flag off, kinds read),
+    # which must find the same neighbours.
     rng = np.random.default_rng(17)
     x = configurations()["uniform"]
     kind = rng.choice([FLUID, WALL, BODY], size=len(x), p=[0.6, 0.2, 0.2]).astype(np.int32)
