@@ -194,30 +194,37 @@ class Grid:
         for i in range(ps.n):
             xi = x[i]
             ci = self.cell_of(xi)
-            base, nf, nb = i * self.stride, 0, 0
-            # branch-free compaction: always store into the next free slot, advance only
-            # when j is inside. The back's slots meet the front's only once nf + nb > cap,
-            # and then the particle walks the cells instead.
-            for s in range(self.n_rows):
-                for part in range(self.n_parts(ci)):
-                    j0, j1, shift = self.row_range(ci, s, part, 0)
-                    for j in range(j0, j1):
-                        rij = xi - x[j] - shift  # x is what the cells were sorted by
-                        self.nbr[base + ti.min(nf, self.cap)] = j
-                        nf += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+            base = i * self.stride
+            nf, nb = self._collect(x, xi, ci, base, 0), 0
             if ps.kind[i] == FLUID:
-                for s in range(self.n_rows):
-                    for part in range(self.n_parts(ci)):
-                        j0, j1, shift = self.row_range(ci, s, part, 1)
-                        for j in range(j0, j1):
-                            rij = xi - x[j] - shift
-                            self.nbr[base + self.cap - ti.min(nb, self.cap)] = j
-                            nb += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+                nb = self._collect(x, xi, ci, base, 1)
             self.n_nbr[i] = nf
             self.n_other[i] = nb
             self.x_ref[i] = xi
             if nf + nb > self.cap:
                 ti.atomic_add(self.overflowed[None], 1)
+
+    @ti.func
+    def _collect(self, x: ti.template(), xi, ci, base, layer: ti.template()) -> ti.i32:
+        """Store the j of ``layer`` within r_l of xi into the slots from ``base``: from
+        the front for layer 0, from the back for layer 1; return how many.
+
+        Branch-free compaction: always store into the next free slot, advance only when
+        j is inside. The back's slots meet the front's only once nf + nb > cap, and
+        then the particle walks the cells instead.
+        """
+        n = 0
+        for s in range(self.n_rows):
+            for part in range(self.n_parts(ci)):
+                j0, j1, shift = self.row_range(ci, s, part, layer)
+                for j in range(j0, j1):
+                    rij = xi - x[j] - shift  # x is what the cells were sorted by
+                    slot = ti.min(n, self.cap)
+                    if ti.static(layer == 1):
+                        slot = self.cap - slot
+                    self.nbr[base + slot] = j
+                    n += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+        return n
 
     @ti.func
     def nearest_image(self, d):
@@ -336,9 +343,9 @@ class Grid:
         over the fluid neighbours, whose kind and mass a task may take as known rather
         than gather, False where the task must read them: over the others (walls and
         boundary particles, which only a fluid particle's list holds), and over every
-        neighbour of a particle that walks the cells. Each loop has no branch, so LLVM vectorises it
-        (8 neighbours at a time, gathered). A particle whose list overflowed walks the
-        grid instead.
+        neighbour of a particle that walks the cells. Each loop has no branch, so LLVM
+        vectorises it (8 neighbours at a time, gathered). A particle whose list
+        overflowed walks the grid instead.
         """
         self._list_loops(i, task, acc, 1)
 
@@ -363,17 +370,16 @@ class Grid:
             ps = self.ps
             xi = ps.x[i]
             base, nf = i * self.stride, self.n_nbr[i]
-            if ti.static(lanes == 1):
-                for k in range(base, base + nf):
-                    j = self.nbr[k]
-                    rij = self.nearest_image(xi - ps.x[j])
-                    task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
-            else:
-                far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
-                for k in range(base, base + (nf + lanes - 1) // lanes * lanes):
-                    j = self.nbr[k]  # past the list: a stale entry (a valid index) or 0
-                    rij = ti.select(k < base + nf, self.nearest_image(xi - ps.x[j]), far)
-                    task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            stop = base + nf
+            if ti.static(lanes > 1):
+                stop = base + (nf + lanes - 1) // lanes * lanes
+            far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
+            for k in range(base, stop):
+                j = self.nbr[k]  # past the list (padded): a stale entry (a valid index) or 0
+                rij = self.nearest_image(xi - ps.x[j])
+                if ti.static(lanes > 1):
+                    rij = ti.select(k < base + nf, rij, far)
+                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
             for k in range(base + self.stride - self.n_other[i], base + self.stride):
                 j = self.nbr[k]
                 rij = self.nearest_image(xi - ps.x[j])

@@ -159,7 +159,7 @@ class Painter:
         ps = self.ps
         g = self.sim.kernel.grad(rij, r)
         dv = ps.v[j] - ps.v[i]  # zero for j = i
-        w = ps.mass[j] / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
+        w = self.sim.fluid.mass_of(j, fluid_j) / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
         acc += w
