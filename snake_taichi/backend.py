@@ -15,6 +15,8 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     """
     import taichi as ti
 
+    from . import frontend
+
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; allowed: {', '.join(ARCHES)}")
     key = (arch, threads, debug)
@@ -31,6 +33,7 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     if threads > 0:
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)
+    frontend.memoise()
     _state["key"] = key
 
 

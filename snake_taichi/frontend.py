@@ -1,0 +1,77 @@
+"""Faster Taichi frontend: memoise two pure steps it repeats for every inlined function.
+
+Taichi's Python frontend turns each kernel's source into its IR on every start, even
+when the offline cache then supplies the compiled code (the cache key needs the IR).
+Taichi 1.7 (its last release series) repeats two steps that depend only on the
+source each time a ``ti.func`` is inlined:
+
+- the error-message header of every AST node (``ASTTransformerContext.get_pos_info``:
+  the file, line and a caret line wrapped with ``textwrap``), built eagerly for each
+  of the ~16,000 nodes the HD snake's kernels expand to; 72% of the calls repeat a
+  node already seen;
+- the source lines and file of the function (``inspect.getsourcelines``), for each of
+  its ~380 inlined calls.
+
+Both results are functions of the source alone, so remembering them changes no
+message and no IR. It saves ~1.4 s of a 5.3 s warm start (HD snake, 10k particles, on
+the slow 2-core machine of bench/README.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+_PATCHED_SERIES = (1, 7)  # the Taichi releases whose internals this was written for
+
+
+def memoise() -> None:
+    """Install the memoised steps once (no-op on other Taichi versions)."""
+    import taichi as ti
+    from taichi.lang import kernel_impl
+    from taichi.lang.ast import ast_transformer_utils
+
+    if tuple(ti.__version__[:2]) != _PATCHED_SERIES:
+        return
+    ctx_cls = ast_transformer_utils.ASTTransformerContext
+    if getattr(ctx_cls.get_pos_info, "_memoised", False):
+        return
+    ctx_cls.get_pos_info = _memoised_pos_info(ctx_cls.get_pos_info)
+    kernel_impl.getsourcelines = _memoised_by_function(kernel_impl.getsourcelines)
+    kernel_impl.getsourcefile = _memoised_by_function(kernel_impl.getsourcefile)
+
+
+def _memoised_pos_info(build: Callable[[Any, Any], str]) -> Callable[[Any, Any], str]:
+    memo: dict[tuple, str] = {}
+
+    def get_pos_info(ctx, node) -> str:
+        # everything the header reads: the function (its file, name and source lines),
+        # where those lines start, and the node's type and extent in them
+        key = (
+            ctx.func.func,
+            ctx.lineno_offset,
+            ctx.indent,
+            type(node),
+            node.lineno,
+            node.end_lineno,
+            node.col_offset,
+            node.end_col_offset,
+        )
+        info = memo.get(key)
+        if info is None:
+            info = memo[key] = build(ctx, node)
+        return info
+
+    get_pos_info._memoised = True
+    return get_pos_info
+
+
+def _memoised_by_function(read: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    memo: dict[Any, Any] = {}
+
+    def cached(func):
+        if func not in memo:
+            memo[func] = read(func)
+        return memo[func]
+
+    return cached
