@@ -134,8 +134,8 @@ class FluidModel:
                         rho += solid
                     ps.rho[i] = rho
                 ps.p[i] = self.pressure(ps.rho[i])
-                ps.irho[i] = 1.0 / ps.rho[i]
-                ps.pr[i] = ps.p[i] * ps.irho[i] * ps.irho[i]
+                irho = 1.0 / ps.rho[i]
+                ps.pr[i] = ps.p[i] * irho * irho
             if ps.kind[i] != WALL:
                 ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
         for i in range(ps.n):
@@ -151,8 +151,8 @@ class FluidModel:
                     p = ti.max(p, 0.0)
                 ps.p[i] = p
                 ps.rho[i] = self.density_of(p)
-                ps.irho[i] = 1.0 / ps.rho[i]
-                ps.pr[i] = p * ps.irho[i] * ps.irho[i]
+                irho = 1.0 / ps.rho[i]
+                ps.pr[i] = p * irho * irho
                 ps.vw[i] = vw
 
     # ------------------------------------------------------------ forces
@@ -174,9 +174,11 @@ class FluidModel:
         # pushes, never pulls: tension is not mirrored
         rho_j = ti.select(body, rho_i, ps.rho[j])
         pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + ps.pr[j])
-        # one division for 1/r, 1/(r^2 + eta^2) and 1/(rho_i + rho_j)
+        # one division for 1/r, 1/(r^2 + eta^2), 1/(rho_i + rho_j) and 1/rho_j (cheaper
+        # than gathering 1/rho_j: HD snake's force pass 9% faster)
         rs, s2, rsum = ti.max(r, self.W.r_min), r * r + self.eta2, rho_i + rho_j
-        inv = 1.0 / (rs * s2 * rsum)
+        inv_j = 1.0 / (rs * s2 * rsum * rho_j)
+        inv = inv_j * rho_j
         gw = (self.W.dw(r) * inv * s2 * rsum) * rij
         inv_r2e = inv * rs * rsum
         mj = self.mass_of(j, fluid_j)
@@ -190,7 +192,7 @@ class FluidModel:
             pi_ij = -self.alpha * self.c0 * mu * 2.0 * (inv * rs * s2)  # / mean density
             res += -visc * pi_ij * gw
         if ti.static(self.nu > 0.0):
-            coef = self.nu * rsum * ps.irho[i] * ti.select(body, ps.irho[i], ps.irho[j])
+            coef = self.nu * rsum * (inv_j * rs * s2 * rsum) / rho_i  # nu rsum / (rho_i rho_j)
             res += visc * coef * rij.dot(gw) * inv_r2e * vij
         return res
 

@@ -33,7 +33,6 @@ class Particles:
         self.drho = ti.field(ti.f32, n)  # density rate (continuity), kg/m^dim/s
         self.p = ti.field(ti.f32, n)  # pressure, Pa
         self.pr = ti.field(ti.f32, n)  # p / rho^2, the pressure force's per-particle term
-        self.irho = ti.field(ti.f32, n)  # 1 / rho, m^dim/kg
         self.vw = ti.Vector.field(dim, ti.f32, n)  # velocity pair forces see (walls: Adami), m/s
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
@@ -97,7 +96,6 @@ class Particles:
             self.drho[i] = 0.0
             self.p[i] = 0.0
             self.pr[i] = 0.0
-            self.irho[i] = 0.0
 
     @ti.func
     def permute(self, order: ti.template()):
