@@ -115,10 +115,11 @@ class FluidModel:
         """
         ps = self.ps
         if ti.static(self.continuity):
+            ps.pack_motion()
             for i in range(ps.n):
                 if ps.kind[i] == FLUID:
                     d = 0.0
-                    self.grid.for_each_neighbour(i, self._continuity_task, d)
+                    self.grid.for_each_neighbour_packed(i, self._continuity_task, d)
                     ps.drho[i] = d
             for i in range(ps.n):
                 if ps.kind[i] == FLUID:
@@ -204,7 +205,7 @@ class FluidModel:
     def _continuity_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
         ps = self.ps
         kj = FLUID
-        vj = ps.v[j]
+        vj = ps.v_of(j)
         if ti.static(not fluid_j):
             kj = ps.kind[j]
             vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), vj)

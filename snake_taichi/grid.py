@@ -347,7 +347,18 @@ class Grid:
         vectorises it (8 neighbours at a time, gathered). A particle whose list
         overflowed walks the grid instead.
         """
-        self._list_loops(i, task, acc, 1)
+        self._list_loops(i, task, acc, 1, False)
+
+    @ti.func
+    def for_each_neighbour_packed(self, i, task: ti.template(), acc: ti.template()):
+        """:meth:`for_each_neighbour` with x_j read from the packed positions
+        (:meth:`Particles.pack_motion` first), for a task that reads packed vectors too.
+
+        One 64-bit gather replaces two 32-bit ones, but LLVM then runs the loop 4 lanes
+        wide, not 8 (it prefers 256-bit vectors): it pays where the gathers outweigh
+        the arithmetic (the continuity rate, 15% faster), not in the force pass.
+        """
+        self._list_loops(i, task, acc, 1, True)
 
     @ti.func
     def for_each_neighbour_padded(self, i, task: ti.template(), acc: ti.template()):
@@ -360,10 +371,26 @@ class Grid:
         padded, it runs as one vector iteration (the HD snake's summation density 1.6x
         faster). Heavy tasks (forces, continuity) run 8 at a time and get slower.
         """
-        self._list_loops(i, task, acc, LIGHT_LANES)
+        self._list_loops(i, task, acc, LIGHT_LANES, False)
 
     @ti.func
-    def _list_loops(self, i, task: ti.template(), acc: ti.template(), lanes: ti.template()):
+    def _position(self, j, packed: ti.template()):
+        x = ti.Vector.zero(ti.f32, self.dim)
+        if ti.static(packed):
+            x = self.ps.x_of(j)
+        else:
+            x = self.ps.x[j]
+        return x
+
+    @ti.func
+    def _list_loops(
+        self,
+        i,
+        task: ti.template(),
+        acc: ti.template(),
+        lanes: ti.template(),
+        packed: ti.template(),
+    ):
         if self.n_nbr[i] + self.n_other[i] > self.cap:
             self.walk(i, task, acc)
         else:
@@ -376,11 +403,11 @@ class Grid:
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(base, stop):
                 j = self.nbr[k]  # past the list (padded): a stale entry (a valid index) or 0
-                rij = self.nearest_image(xi - ps.x[j])
+                rij = self.nearest_image(xi - self._position(j, packed))
                 if ti.static(lanes > 1):
                     rij = ti.select(k < base + nf, rij, far)
                 task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
             for k in range(base + self.stride - self.n_other[i], base + self.stride):
                 j = self.nbr[k]
-                rij = self.nearest_image(xi - ps.x[j])
+                rij = self.nearest_image(xi - self._position(j, packed))
                 task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, False)

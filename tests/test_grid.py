@@ -11,11 +11,12 @@ from snake_taichi.particles import BODY, FLUID, WALL, Particles
 
 @ti.data_oriented
 class NeighbourProbe:
-    """Per particle: neighbour count, sum of neighbour ids and of their squares."""
+    """Per particle: neighbour count, sum of neighbour ids and of their squares (``packed``:
+    through the loop that reads packed positions)."""
 
-    def __init__(self, grid: Grid, support: float) -> None:
+    def __init__(self, grid: Grid, support: float, packed: bool = False) -> None:
         self.grid, n = grid, grid.ps.n
-        self.support = support
+        self.support, self.packed = support, packed
         self.count = ti.field(ti.i64, n)
         self.ids = ti.field(ti.i64, n)
         self.ids2 = ti.field(ti.i64, n)
@@ -29,9 +30,14 @@ class NeighbourProbe:
 
     @ti.kernel
     def run(self):
+        if ti.static(self.packed):
+            self.grid.ps.pack_motion()
         for i in range(self.grid.ps.n):
             acc = ti.Vector([0, 0, 0], dt=ti.i64)
-            self.grid.for_each_neighbour(i, self._task, acc)
+            if ti.static(self.packed):
+                self.grid.for_each_neighbour_packed(i, self._task, acc)
+            else:
+                self.grid.for_each_neighbour(i, self._task, acc)
             pid = self.grid.ps.pid[i]
             self.count[pid] = acc[0]
             self.ids[pid] = acc[1]
@@ -48,11 +54,12 @@ def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
     return near.sum(axis=1), near @ ids, near @ (ids * ids)
 
 
-def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=None):
+def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=None, packed=False):
     """Probe counts after a rebuild at x; with ``moved`` (displacements), after the
-    particles moved by it without a rebuild (periodic axes wrapped)."""
+    particles moved by it without a rebuild (periodic axes wrapped); ``packed``: the
+    probe reads packed positions."""
     backend.init("cpu")
-    ps = Particles(len(x), x.shape[1])
+    ps = Particles(len(x), x.shape[1], packed=packed)
     ps.x.from_numpy(x.astype(np.float32))
     ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
     grid = Grid(ps, lower, upper, support, periodic, skin=skin, cap=cap)
@@ -64,7 +71,7 @@ def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=Non
         per = np.asarray(periodic)
         new[:, per] = lo[per] + (new[:, per] - lo[per]) % length[per]
         ps.x.from_numpy(new.astype(np.float32))
-    probe = NeighbourProbe(grid, support)
+    probe = NeighbourProbe(grid, support, packed)
     probe.run()
     starts, counts = grid.start.to_numpy(), grid.count.to_numpy()
     assert counts.sum() == len(x)
@@ -100,14 +107,16 @@ def test_grid_matches_brute_force(name: str) -> None:
         assert np.array_equal(g, w)
 
 
-@pytest.mark.parametrize("periodic", [(True, True), (True, False)])
-def test_periodic_grid_matches_brute_force(periodic) -> None:
+@pytest.mark.parametrize(
+    "periodic,packed", [((True, True), False), ((True, False), False), ((True, True), True)]
+)
+def test_periodic_grid_matches_brute_force(periodic, packed: bool) -> None:
     rng = np.random.default_rng(3)
     x = rng.uniform(0, 1, size=(800, 2)) * [1.0, 0.5]
     x[:100, 0] = rng.uniform(0, 0.05, 100)  # crowd the seam
     x[100:200, 0] = rng.uniform(0.95, 1.0, 100)
     support = 0.1
-    _, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic)
+    _, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic, packed=packed)
     lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
     want = brute_force(x.astype(np.float32).astype(np.float64), support, lengths)
     for g, w in zip(got, want, strict=True):
@@ -125,10 +134,12 @@ def test_shortest_periodic_axis_counts_each_neighbour_once() -> None:
         assert np.array_equal(g, w)
 
 
-def test_grid_3d_matches_brute_force() -> None:
+@pytest.mark.parametrize("packed", [False, True])
+def test_grid_3d_matches_brute_force(packed: bool) -> None:
     rng = np.random.default_rng(5)
     x = rng.uniform(0, 1, size=(500, 3))
-    _, got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, (False, True, False), cap=160)
+    periodic = (False, True, False)
+    _, got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, periodic, cap=160, packed=packed)
     want = brute_force(
         x.astype(np.float32).astype(np.float64), 0.15, np.array([np.inf, 1.0, np.inf])
     )
