@@ -167,10 +167,8 @@ def test_sponge_relaxes_the_fluid_opposite_the_swimmer() -> None:
     assert np.allclose(v[near, 0], 0.1, rtol=1e-4)
 
 
-def run_with_skin(name: str, skin: float, steps: int, stale: bool = False) -> Simulation:
+def run_with_skin(name: str, skin: float, steps: int) -> Simulation:
     sim = Simulation(preset(name, sph__neighbour_skin=skin, render__enabled=False))
-    if stale:  # lists never rebuilt: what a wrong skin criterion would do
-        sim.grid.needs_rebuild = lambda: False
     for _ in range(steps):
         sim.step()
         sim.check()
@@ -183,12 +181,11 @@ def test_neighbour_lists_give_the_same_flow_as_rebuilding_every_step(name, steps
     # particles are reordered at rebuilds only): the flow must match a run that rebuilds
     # every step (skin 0) to f32 rounding, in bulk (99th percentile). Measured: 1.0e-5
     # dx after 300 steps of the dam break, 9.8e-5 dx after 100 of the coarse snake (a
-    # chaotic flow: the difference grows 4x per 50 steps); stale lists (pairs within
-    # the support missing) give 8.8e-3 dx (the dam break's largest) and 1.7 dx. A
-    # particle that meets a
-    # reflecting face one step sooner in one run than in the other jumps by up to
-    # 2 |v| dt: the largest deviation is held to 0.05 dx (one such particle in the
-    # snake: 1.2e-2 dx; stale lists there: 2.9 dx).
+    # chaotic flow: the difference grows 4x per 50 steps); lists never rebuilt (pairs
+    # within the support missing) gave 8.8e-3 dx (the dam break's largest) and 1.7 dx.
+    # A particle that meets a reflecting face one step sooner in one run than in the
+    # other jumps by up to 2 |v| dt: the largest deviation is held to 0.05 dx (one such
+    # particle in the snake: 1.2e-2 dx; lists never rebuilt there: 2.9 dx).
     exact, listed = run_with_skin(name, 0.0, steps), run_with_skin(name, 0.1, steps)
     assert exact.rebuilds == steps + 1 and listed.rebuilds < 0.6 * steps
     dev = np.abs(exact.positions() - listed.positions()).max(axis=1) / exact.der.dx
