@@ -351,8 +351,9 @@ class Grid:
 
     @ti.func
     def for_each_neighbour_packed(self, i, task: ti.template(), acc: ti.template()):
-        """:meth:`for_each_neighbour` with x_j read from the packed positions
-        (:meth:`Particles.pack_motion` first), for a task that reads packed vectors too.
+        """:meth:`for_each_neighbour` with x_j from :meth:`Particles.x_of`: the packed
+        positions where the particles keep them (:meth:`Particles.pack_motion` first),
+        for a task that reads packed vectors too.
 
         One 64-bit gather replaces two 32-bit ones, but LLVM then runs the loop 4 lanes
         wide, not 8 (it prefers 256-bit vectors): it pays where the gathers outweigh

@@ -34,10 +34,10 @@ def unpack_pair(q: ti.u64):
 @ti.data_oriented
 class Particles:
     """Fields for ``n`` particles in ``dim`` dimensions (SI units); ``packed``: also
-    packed copies of x and v (continuity density reads them)."""
+    packed copies of x and v, which :meth:`x_of` and :meth:`v_of` then read."""
 
     def __init__(self, n: int, dim: int, packed: bool = False) -> None:
-        self.n, self.dim = n, dim
+        self.n, self.dim, self.packed = n, dim, packed
         # --- dynamic state, reordered by cell every step
         self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
         self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s
@@ -121,10 +121,11 @@ class Particles:
 
     @ti.func
     def pack_motion(self):
-        """``xq`` and ``vq`` from x and v, for the pair loops that follow."""
-        for i in range(self.n):
-            self.xq[i] = self.pack(self.x[i])
-            self.vq[i] = self.pack(self.v[i])
+        """``xq`` and ``vq`` from x and v, for the pair loops that follow (if packed)."""
+        if ti.static(self.packed):
+            for i in range(self.n):
+                self.xq[i] = self.pack(self.x[i])
+                self.vq[i] = self.pack(self.v[i])
 
     @ti.func
     def pack(self, v):
@@ -150,13 +151,23 @@ class Particles:
 
     @ti.func
     def x_of(self, j):
-        """x_j from ``xq`` (valid after pack_motion), m."""
-        return self.unpack(self.xq[j])
+        """x_j, m: from ``xq`` if packed (valid after pack_motion), else from x."""
+        xj = ti.Vector.zero(ti.f32, self.dim)
+        if ti.static(self.packed):
+            xj = self.unpack(self.xq[j])
+        else:
+            xj = self.x[j]
+        return xj
 
     @ti.func
     def v_of(self, j):
-        """v_j from ``vq`` (valid after pack_motion), m/s."""
-        return self.unpack(self.vq[j])
+        """v_j, m/s: from ``vq`` if packed (valid after pack_motion), else from v."""
+        vj = ti.Vector.zero(ti.f32, self.dim)
+        if ti.static(self.packed):
+            vj = self.unpack(self.vq[j])
+        else:
+            vj = self.v[j]
+        return vj
 
     @ti.func
     def permute(self, order: ti.template()):

@@ -86,7 +86,10 @@ class Simulation:
         self.n_fluid = layout.count(FLUID)
         self.n_wall = layout.count(WALL)
         self.n_body_particles = layout.count(BODY)
-        self.ps = Particles(layout.n, self.dim, packed=scene.sph.density == "continuity")
+        # packed gathers pay on the CPU (LLVM's vector gathers); GPU backends differ in
+        # their 64-bit integer support and were not measured
+        packed = scene.sph.density == "continuity" and arch == "cpu"
+        self.ps = Particles(layout.n, self.dim, packed=packed)
         self.ps.load(layout)
         self.kernel = Kernel(scene.sph.kernel, self.dim, self.der.h)
         walls = scene.domain.walls

@@ -16,8 +16,9 @@ def _round_trip(ps: ti.template(), x: ti.template(), v: ti.template()):
         v[i] = ps.v_of(i)
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_packing_round_trips_every_bit(dim: int) -> None:
+@pytest.mark.parametrize(("dim", "packed"), [(2, True), (3, True), (2, False)])
+def test_packing_round_trips_every_bit(dim: int, packed: bool) -> None:
+    # packed: through xq and vq; not packed (GPU backends): x_of and v_of read x and v
     backend.init("cpu")
     rng = np.random.default_rng(2)
     n = 64
@@ -26,7 +27,7 @@ def test_packing_round_trips_every_bit(dim: int) -> None:
     x[1] = np.float32(1e-42)  # subnormal
     x[2] = np.finfo(np.float32).max
     v = -x[::-1].copy()
-    ps = Particles(n, dim, packed=True)
+    ps = Particles(n, dim, packed=packed)
     ps.x.from_numpy(x)
     ps.v.from_numpy(v)
     xo, vo = ti.Vector.field(dim, ti.f32, n), ti.Vector.field(dim, ti.f32, n)
