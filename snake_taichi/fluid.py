@@ -176,7 +176,7 @@ class FluidModel:
         rho_j = ti.select(body, rho_i, ps.rho[j])
         pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + ps.pr[j])
         # one division for 1/r, 1/(r^2 + eta^2), 1/(rho_i + rho_j) and 1/rho_j (cheaper
-        # than gathering 1/rho_j: HD snake's force pass 9% faster)
+        # than gathering 1/rho_j: the HD snake's force pass 7% faster)
         rs, s2, rsum = ti.max(r, self.W.r_min), r * r + self.eta2, rho_i + rho_j
         inv_j = 1.0 / (rs * s2 * rsum * rho_j)
         inv = inv_j * rho_j
