@@ -296,11 +296,20 @@ def build_layout(scene: Scene, der: Derived) -> Layout:
         else:
             fluid = np.concatenate([lattice(b.lower, b.upper, dx) for b in scene.fluid.blocks])
         keep = np.ones(len(fluid), dtype=bool)
+        gap = FLUID_GAP * dx
         for ch in chains:
+            # only lattice points within the chain's bounding box (widened by a radius
+            # and the gap) can fall in a disc or a link's hull: test those alone
+            pad = float(np.max(ch.radii)) + gap
+            lo, hi = ch.centres.min(axis=0) - pad, ch.centres.max(axis=0) + pad
+            near = np.flatnonzero(np.all((fluid >= lo) & (fluid <= hi), axis=1))
+            pts = fluid[near]
+            clear = np.ones(len(near), dtype=bool)
             for c, r in zip(ch.centres, ch.radii, strict=True):
-                keep &= np.linalg.norm(fluid - c, axis=1) >= r + FLUID_GAP * dx
+                clear &= np.linalg.norm(pts - c, axis=1) >= r + gap
             if ch.body.skin:
-                keep &= ~in_skin_hull(fluid, ch, FLUID_GAP * dx)
+                clear &= ~in_skin_hull(pts, ch, gap)
+            keep[near[~clear]] = False
         blocks.append(fluid[keep])
         kinds.append(FLUID)
     glo, ghi = wall_extent(scene)
