@@ -116,6 +116,11 @@ class Grid:
         return idx
 
     @ti.func
+    def key(self, cell, layer) -> ti.i32:
+        """Sort key of a flat cell index in ``layer`` (0: fluid, 1: walls and boundaries)."""
+        return layer * self.n_cells + cell
+
+    @ti.func
     def sort(self, x: ti.template()):
         """Counting sort of positions ``x`` by layer and cell into ``order`` (stable by
         pid in a cell)."""
@@ -124,7 +129,7 @@ class Grid:
             self.count[c] = 0
             self._fill[c] = 0
         for i in range(ps.n):
-            c = self.flat(self.cell_of(x[i])) + ti.select(ps.kind[i] == FLUID, 0, self.n_cells)
+            c = self.key(self.flat(self.cell_of(x[i])), ti.select(ps.kind[i] == FLUID, 0, 1))
             self._cell[i] = c
             ti.atomic_add(self.count[c], 1)
         # exclusive prefix sum in two levels: block sums, serial scan of blocks, fill
@@ -291,11 +296,10 @@ class Grid:
             shift[0] = self.length[0]
         j0, j1 = 0, 0
         if ok and lo <= hi:
-            first = layer * self.n_cells
             cj[0] = lo
-            j0 = self.start[first + self.flat(cj)]
+            j0 = self.start[self.key(self.flat(cj), layer)]
             cj[0] = hi
-            c = first + self.flat(cj)
+            c = self.key(self.flat(cj), layer)
             j1 = self.start[c] + self.count[c]
         return j0, j1, shift
 

@@ -152,22 +152,21 @@ class Particles:
     @ti.func
     def x_of(self, j):
         """x_j, m: from ``xq`` if packed (valid after pack_motion), else from x."""
-        xj = ti.Vector.zero(ti.f32, self.dim)
-        if ti.static(self.packed):
-            xj = self.unpack(self.xq[j])
-        else:
-            xj = self.x[j]
-        return xj
+        return self._read(self.x, self.xq, j)
 
     @ti.func
     def v_of(self, j):
         """v_j, m/s: from ``vq`` if packed (valid after pack_motion), else from v."""
-        vj = ti.Vector.zero(ti.f32, self.dim)
+        return self._read(self.v, self.vq, j)
+
+    @ti.func
+    def _read(self, plain: ti.template(), packed: ti.template(), j):
+        out = ti.Vector.zero(ti.f32, self.dim)
         if ti.static(self.packed):
-            vj = self.unpack(self.vq[j])
+            out = self.unpack(packed[j])
         else:
-            vj = self.v[j]
-        return vj
+            out = plain[j]
+        return out
 
     @ti.func
     def permute(self, order: ti.template()):
