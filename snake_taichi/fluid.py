@@ -19,7 +19,7 @@ Sources (see docs/physics.md for the full list and the deviations from the paper
 import taichi as ti
 
 from .derived import Derived
-from .grid import Grid
+from .grid import HEAVY_LANES, LIGHT_LANES, Grid
 from .kernels import Kernel
 from .particles import BODY, FLUID, WALL, Particles
 from .schema import Scene
@@ -92,19 +92,23 @@ class FluidModel:
         return m
 
     @ti.func
-    def _sum_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _sum_task(
+        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
         acc += self.mass_of(j, fluid_j) * self.W.w(r)
 
     @ti.func
-    def _wall_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _wall_task(
+        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
         ps = self.ps
         w = self.W.w(r)
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
-        acc[0] += ps.p[j] * w + ps.rho[j] * self.g_vec().dot(rij) * w
+        acc[0] += src.p[j] * w + src.rho[j] * self.g_vec().dot(rij) * w
         acc[1] += w
         for a in ti.static(range(self.dim)):
-            acc[2 + a] += ps.v[j][a] * w
+            acc[2 + a] += src.v[j][a] * w
 
     @ti.func
     def update_density(self, dt):
@@ -115,30 +119,11 @@ class FluidModel:
         """
         ps = self.ps
         if ti.static(self.continuity):
-            ps.pack_motion()
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID:
-                    d = 0.0
-                    self.grid.for_each_neighbour_packed(i, self._continuity_task, d)
-                    ps.drho[i] = d
+            self.grid.each(self._density_rate_at)
             for i in range(ps.n):
                 if ps.kind[i] == FLUID:
                     ps.rho[i] += ps.drho[i] * dt
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                if ti.static(not self.continuity):
-                    rho = 0.0
-                    self.grid.for_each_neighbour_padded(i, self._sum_task, rho)
-                    if ti.static(self.solid_in_density):
-                        solid = self.bodies.kernel_density(i)
-                        self.solid[i] = solid
-                        rho += solid
-                    ps.rho[i] = rho
-                ps.p[i] = self.pressure(ps.rho[i])
-                irho = 1.0 / ps.rho[i]
-                ps.pr[i] = ps.p[i] * irho * irho
-            if ps.kind[i] != WALL:
-                ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
+        self.grid.each(self._state_at)
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -156,9 +141,37 @@ class FluidModel:
                 ps.pr[i] = p * irho * irho
                 ps.vw[i] = vw
 
+    @ti.func
+    def _density_rate_at(self, i):
+        ps = self.ps
+        if ps.kind[i] == FLUID:
+            d = 0.0
+            self.grid.for_each_neighbour_staged(
+                i, self._continuity_task, d, ("v", "rho"), HEAVY_LANES
+            )
+            ps.drho[i] = d
+
+    @ti.func
+    def _state_at(self, i):
+        ps = self.ps
+        if ps.kind[i] == FLUID:
+            if ti.static(not self.continuity):
+                rho = 0.0
+                self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
+                if ti.static(self.solid_in_density):
+                    solid = self.bodies.kernel_density(i)
+                    self.solid[i] = solid
+                    rho += solid
+                ps.rho[i] = rho
+            ps.p[i] = self.pressure(ps.rho[i])
+            irho = 1.0 / ps.rho[i]
+            ps.pr[i] = ps.p[i] * irho * irho
+        if ps.kind[i] != WALL:
+            ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
+
     # ------------------------------------------------------------ forces
     @ti.func
-    def pair_accel(self, i, j, rij, r, fluid_j: ti.template()):
+    def pair_accel(self, i, j, src: ti.template(), rij, r, fluid_j: ti.template()):
         """Acceleration of fluid particle i due to particle j (any kind), m/s^2.
 
         Branch-free (kinds chosen with selects), so that the neighbour loop vectorises;
@@ -173,8 +186,8 @@ class FluidModel:
         body = kj == BODY
         # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
         # pushes, never pulls: tension is not mirrored
-        rho_j = ti.select(body, rho_i, ps.rho[j])
-        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + ps.pr[j])
+        rho_j = ti.select(body, rho_i, src.rho[j])
+        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + src.pr[j])
         # one division for 1/r, 1/(r^2 + eta^2), 1/(rho_i + rho_j) and 1/rho_j (cheaper
         # than gathering 1/rho_j: the HD snake's force pass 7% faster)
         rs, s2, rsum = ti.max(r, self.W.r_min), r * r + self.eta2, rho_i + rho_j
@@ -184,7 +197,7 @@ class FluidModel:
         inv_r2e = inv * rs * rsum
         mj = self.mass_of(j, fluid_j)
         res = -mj * pterm * gw
-        vij = ps.v[i] - ps.vw[j]
+        vij = ps.v[i] - src.vw[j]
         visc = mj
         if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
             visc = ti.select(kj == WALL, 0.0, mj)
@@ -198,18 +211,22 @@ class FluidModel:
         return res
 
     @ti.func
-    def _force_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
-        acc += self.pair_accel(i, j, rij, r, fluid_j)
+    def _force_task(
+        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
+        acc += self.pair_accel(i, j, src, rij, r, fluid_j)
 
     @ti.func
-    def _continuity_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _continuity_task(
+        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
         ps = self.ps
         kj = FLUID
-        vj = ps.v_of(j)
+        vj = src.v[j]
         if ti.static(not fluid_j):
             kj = ps.kind[j]
             vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), vj)
-        rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, ps.rho[j]
+        rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, src.rho[j]
         inv = 1.0 / (rs * s2 * rho_j)  # one division for 1/r, 1/(r^2 + eta^2) and 1/rho_j
         gw = (self.W.dw(r) * inv * s2 * rho_j) * rij
         mj = self.mass_of(j, fluid_j)
@@ -222,24 +239,32 @@ class FluidModel:
             acc += ti.select(kj == FLUID, share, 0.0)
 
     @ti.func
-    def _reaction_task(self, b, i, rbi, r, acc: ti.template(), fluid_i: ti.template()):
+    def _reaction_task(
+        self, b, i, src: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
+    ):
         # a boundary particle's list holds fluid only; its walk reads the kinds
         if ti.static(fluid_i):
-            acc -= self.m0 * self.pair_accel(i, b, -rbi, r, False)
+            acc -= self.m0 * self.pair_accel(i, b, self.ps, -rbi, r, False)
         elif self.ps.kind[i] == FLUID:
-            acc -= self.ps.mass[i] * self.pair_accel(i, b, -rbi, r, False)
+            acc -= self.ps.mass[i] * self.pair_accel(i, b, self.ps, -rbi, r, False)
+
+    @ti.func
+    def _accel_at(self, i):
+        ps = self.ps
+        if ps.kind[i] == FLUID:
+            acc = self.g_vec()
+            self.grid.for_each_neighbour_staged(
+                i, self._force_task, acc, ("rho", "pr", "vw"), HEAVY_LANES
+            )
+            if ti.static(self.has_kernel_bodies):
+                acc += self.bodies.kernel_accel(i)
+            ps.a[i] = acc
 
     @ti.func
     def update_forces(self):
         """Fluid accelerations (and density rates); fluid forces on body particles."""
         ps = self.ps
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                acc = self.g_vec()
-                self.grid.for_each_neighbour(i, self._force_task, acc)
-                if ti.static(self.has_kernel_bodies):
-                    acc += self.bodies.kernel_accel(i)
-                ps.a[i] = acc
+        self.grid.each(self._accel_at)
         for b in range(ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)

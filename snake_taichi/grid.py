@@ -39,7 +39,9 @@ from .particles import FLUID, Particles
 SCAN_BLOCK = 1024  # cells per block of the two-level prefix sum
 ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells are r_l/2)
 MOVED_BLOCK = 1024  # particles per block of the displacement reduction
-LIGHT_LANES = 32  # for_each_neighbour_padded runs its fluid loop in multiples of this
+HEAVY_LANES = 8  # a staged pair-force loop runs in multiples of this (one vector iteration)
+LIGHT_LANES = 32  # a staged kernel-sum loop: 8 lanes, interleaved 4 times
+STAGE_CHUNK = 256  # particles per chunk of a staged pass (each chunk has its copy slots)
 
 
 @ti.data_oriented
@@ -59,6 +61,7 @@ class Grid:
         periodic: tuple[bool, ...],
         skin: float = 0.0,
         cap: int = 64,
+        staged: bool = False,
     ) -> None:
         dim, n = particles.dim, particles.n
         self.ps, self.dim = particles, dim
@@ -97,6 +100,11 @@ class Grid:
         self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
+        self.staged = bool(staged)
+        self.n_chunks = (n + STAGE_CHUNK - 1) // STAGE_CHUNK
+        self.slots = self.cap + LIGHT_LANES  # a padded list fits
+        self.copy = NeighbourCopy(dim, self.n_chunks * self.slots if staged else 1)
+        self.source = {name: getattr(particles, name) for name in self.copy.of}
 
     @ti.func
     def cell_of(self, x):
@@ -313,10 +321,25 @@ class Grid:
         return parts
 
     @ti.func
+    def each(self, body: ti.template()):
+        """Call ``body(i)`` for every particle i, in parallel.
+
+        Staged (CPU), the particles go in chunks of ``STAGE_CHUNK``, each run by one
+        thread in turn: the staged loops of i use chunk i // STAGE_CHUNK's copy slots.
+        """
+        if ti.static(self.staged):
+            for c in range(self.n_chunks):
+                for i in range(c * STAGE_CHUNK, ti.min((c + 1) * STAGE_CHUNK, self.ps.n)):
+                    body(i)
+        else:
+            for i in range(self.ps.n):
+                body(i)
+
+    @ti.func
     def walk(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc, False)`` for the j within r_l of i that its list
-        would hold, walking the cells (the fluid layer's, and for a fluid particle the
-        other layer's too).
+        """Call ``task(i, j, ps, rij, r, acc, False)`` for the j within r_l of i that its
+        list would hold, walking the cells (the fluid layer's, and for a fluid particle
+        the other layer's too).
 
         ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
         hold the particles where they were at the rebuild; every j within the kernel
@@ -335,11 +358,12 @@ class Grid:
                         rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                         r2 = rij.norm_sqr()
                         if r2 < self.reach2:
-                            task(i, j, rij, ti.sqrt(r2), acc, False)
+                            task(i, j, ps, rij, ti.sqrt(r2), acc, False)
 
     @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, rij, r, acc, fluid_j)`` for every j in i's list (i included).
+        """Call ``task(i, j, src, rij, r, acc, fluid_j)`` for every j in i's list (i
+        included); the task reads j's fields as ``src.<field>[j]``.
 
         The list holds every particle within the kernel support of i and some up to
         r_l away: tasks must vanish beyond the support, as kernel-weighted sums do.
@@ -349,53 +373,60 @@ class Grid:
         boundary particles, which only a fluid particle's list holds), and over every
         neighbour of a particle that walks the cells. Each loop has no branch, so LLVM
         vectorises it (8 neighbours at a time, gathered). A particle whose list
-        overflowed walks the grid instead.
+        overflowed walks the grid instead. Here ``src`` is always the particles.
         """
-        self._list_loops(i, task, acc, 1, False)
+        self._list_loops(i, task, acc, False)
 
     @ti.func
-    def for_each_neighbour_packed(self, i, task: ti.template(), acc: ti.template()):
-        """:meth:`for_each_neighbour` with x_j from :meth:`Particles.x_of`: the packed
-        positions where the particles keep them (:meth:`Particles.pack_motion` first),
-        for a task that reads packed vectors too.
-
-        One 64-bit gather replaces two 32-bit ones, but LLVM then runs the loop 4 lanes
-        wide, not 8 (it prefers 256-bit vectors): it pays where the gathers outweigh
-        the arithmetic (the continuity rate, 15% faster), not in the force pass.
-        """
-        self._list_loops(i, task, acc, 1, True)
-
-    @ti.func
-    def for_each_neighbour_padded(self, i, task: ti.template(), acc: ti.template()):
-        """:meth:`for_each_neighbour` for a light task: the fluid loop runs in whole
-        multiples of ``LIGHT_LANES`` entries, the extra ones placed at r_l (beyond the
-        support, where tasks vanish).
-
-        LLVM runs a light loop 32 entries per iteration (8 lanes, interleaved 4 times)
-        and the rest one at a time, so a list of ~25 would run scalar throughout;
-        padded, it runs as one vector iteration (the HD snake's summation density 1.6x
-        faster). Heavy tasks (forces, continuity) run 8 at a time and get slower.
-        """
-        self._list_loops(i, task, acc, LIGHT_LANES, False)
-
-    @ti.func
-    def _position(self, j, packed: ti.template()):
-        x = ti.Vector.zero(ti.f32, self.dim)
-        if ti.static(packed):
-            x = self.ps.x_of(j)
-        else:
-            x = self.ps.x[j]
-        return x
-
-    @ti.func
-    def _list_loops(
+    def for_each_neighbour_staged(
         self,
         i,
         task: ti.template(),
         acc: ti.template(),
+        names: ti.template(),
         lanes: ti.template(),
-        packed: ti.template(),
     ):
+        """:meth:`for_each_neighbour` for a pass run through :meth:`each`, over copies of
+        the fluid neighbours' x and the fields ``names`` (of :class:`NeighbourCopy`).
+
+        Staged (CPU): a scalar loop copies them, in list order, into the chunk's slots,
+        then the task loop reads them there with contiguous vector loads, ``src`` the
+        copy and j a slot. The copy pays where hardware gathers are slow: on the
+        2-core development machine a vector loop gathering 4 fields took 17 cycles per
+        entry, a scalar one 6. The copy is padded to a multiple of ``lanes`` slots (i's
+        own fields, at r_l: beyond the support), so that the task loop runs whole
+        vector iterations: ``HEAVY_LANES`` for a pair force, ``LIGHT_LANES`` for a
+        kernel sum (LLVM interleaves a light loop 4 times). Not staged (GPU backends),
+        the light loop is padded the same way, over the particles' own fields.
+        """
+        if ti.static(not self.staged):
+            self._list_loops(i, task, acc, ti.static(lanes == LIGHT_LANES))
+        elif self.n_nbr[i] + self.n_other[i] > self.cap:
+            self.walk(i, task, acc)
+        else:
+            ps, cp = self.ps, self.copy
+            xi = ps.x[i]
+            base, nf = i * self.stride, self.n_nbr[i]
+            s0 = (i // STAGE_CHUNK) * self.slots
+            for k in range(nf):
+                j = self.nbr[base + k]
+                if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
+                    break
+                cp.x[s0 + k] = ps.x[j]
+                for name in ti.static(names):
+                    cp.of[name][s0 + k] = self.source[name][j]
+            stop = (nf + lanes - 1) // lanes * lanes
+            for k in range(nf, stop):
+                for name in ti.static(names):
+                    cp.of[name][s0 + k] = self.source[name][i]  # finite, any values
+            far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
+            for k in range(s0, s0 + stop):
+                rij = ti.select(k < s0 + nf, self.nearest_image(xi - cp.x[k]), far)
+                task(i, k, cp, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            self._other_loop(i, task, acc)
+
+    @ti.func
+    def _list_loops(self, i, task: ti.template(), acc: ti.template(), padded: ti.template()):
         if self.n_nbr[i] + self.n_other[i] > self.cap:
             self.walk(i, task, acc)
         else:
@@ -403,16 +434,37 @@ class Grid:
             xi = ps.x[i]
             base, nf = i * self.stride, self.n_nbr[i]
             stop = base + nf
-            if ti.static(lanes > 1):
-                stop = base + (nf + lanes - 1) // lanes * lanes
+            if ti.static(padded):
+                stop = base + (nf + LIGHT_LANES - 1) // LIGHT_LANES * LIGHT_LANES
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(base, stop):
                 j = self.nbr[k]  # past the list (padded): a stale entry (a valid index) or 0
-                rij = self.nearest_image(xi - self._position(j, packed))
-                if ti.static(lanes > 1):
+                rij = self.nearest_image(xi - ps.x[j])
+                if ti.static(padded):
                     rij = ti.select(k < base + nf, rij, far)
-                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, True)
-            for k in range(base + self.stride - self.n_other[i], base + self.stride):
-                j = self.nbr[k]
-                rij = self.nearest_image(xi - self._position(j, packed))
-                task(i, j, rij, ti.sqrt(rij.norm_sqr()), acc, False)
+                task(i, j, ps, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            self._other_loop(i, task, acc)
+
+    @ti.func
+    def _other_loop(self, i, task: ti.template(), acc: ti.template()):
+        ps = self.ps
+        xi = ps.x[i]
+        base = i * self.stride
+        for k in range(base + self.stride - self.n_other[i], base + self.stride):
+            j = self.nbr[k]
+            rij = self.nearest_image(xi - ps.x[j])
+            task(i, j, ps, rij, ti.sqrt(rij.norm_sqr()), acc, False)
+
+
+@ti.data_oriented
+class NeighbourCopy:
+    """The staged loops' copies of neighbour fields, named as in :class:`Particles`:
+    ``slots`` per chunk of particles, one entry unless staged."""
+
+    def __init__(self, dim: int, size: int) -> None:
+        self.x = ti.Vector.field(dim, ti.f32, size)  # m
+        self.v = ti.Vector.field(dim, ti.f32, size)  # m/s
+        self.vw = ti.Vector.field(dim, ti.f32, size)  # m/s
+        self.rho = ti.field(ti.f32, size)  # kg/m^dim
+        self.pr = ti.field(ti.f32, size)  # p / rho^2
+        self.of = {"v": self.v, "vw": self.vw, "rho": self.rho, "pr": self.pr}  # by name

@@ -15,29 +15,12 @@ WALL = 1  # a fixed wall particle (Adami et al. 2012)
 BODY = 2  # a boundary particle riding on a metaball (Akinci et al. 2012)
 
 
-@ti.func
-def pack_pair(lo: ti.f32, hi: ti.f32) -> ti.u64:
-    """Two f32 in one u64: lo in the low 32 bits."""
-    return ti.cast(ti.bit_cast(lo, ti.u32), ti.u64) | (
-        ti.cast(ti.bit_cast(hi, ti.u32), ti.u64) << 32
-    )
-
-
-@ti.func
-def unpack_pair(q: ti.u64):
-    """The two f32 that :func:`pack_pair` packed."""
-    lo = ti.bit_cast(ti.cast(q & ti.u64(0xFFFFFFFF), ti.u32), ti.f32)
-    hi = ti.bit_cast(ti.cast(q >> ti.u64(32), ti.u32), ti.f32)
-    return lo, hi
-
-
 @ti.data_oriented
 class Particles:
-    """Fields for ``n`` particles in ``dim`` dimensions (SI units); ``packed``: also
-    packed copies of x and v, which :meth:`x_of` and :meth:`v_of` then read."""
+    """Fields for ``n`` particles in ``dim`` dimensions (SI units)."""
 
-    def __init__(self, n: int, dim: int, packed: bool = False) -> None:
-        self.n, self.dim, self.packed = n, dim, packed
+    def __init__(self, n: int, dim: int) -> None:
+        self.n, self.dim = n, dim
         # --- dynamic state, reordered by cell every step
         self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
         self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s
@@ -51,11 +34,6 @@ class Particles:
         self.p = ti.field(ti.f32, n)  # pressure, Pa
         self.pr = ti.field(ti.f32, n)  # p / rho^2, the pressure force's per-particle term
         self.vw = ti.Vector.field(dim, ti.f32, n)  # velocity pair forces see (walls: Adami), m/s
-        # --- x and v two f32 to a u64, for pair loops whose gathers dominate (one where
-        # two); one unused entry each unless ``packed``
-        self.words = (dim + 1) // 2  # u64 words per packed vector
-        self.xq = ti.Vector.field(self.words, ti.u64, n if packed else 1)  # x (pack_motion)
-        self.vq = ti.Vector.field(self.words, ti.u64, n if packed else 1)  # v (pack_motion)
         self.fb = ti.Vector.field(dim, ti.f32, n)  # fluid force on a BODY particle, N
         # --- constants indexed by pid
         self.owner = ti.field(ti.i32, n)  # metaball of a disc's BODY particle, else -1
@@ -118,55 +96,6 @@ class Particles:
             self.drho[i] = 0.0
             self.p[i] = 0.0
             self.pr[i] = 0.0
-
-    @ti.func
-    def pack_motion(self):
-        """``xq`` and ``vq`` from x and v, for the pair loops that follow (if packed)."""
-        if ti.static(self.packed):
-            for i in range(self.n):
-                self.xq[i] = self.pack(self.x[i])
-                self.vq[i] = self.pack(self.v[i])
-
-    @ti.func
-    def pack(self, v):
-        """A dim-vector of f32 as ``words`` u64 (components 2k and 2k + 1 in word k)."""
-        q = ti.Vector.zero(ti.u64, self.words)
-        for k in ti.static(range(self.words)):
-            hi = 0.0
-            if ti.static(2 * k + 1 < self.dim):
-                hi = v[2 * k + 1]
-            q[k] = pack_pair(v[2 * k], hi)
-        return q
-
-    @ti.func
-    def unpack(self, q):
-        """The dim-vector of f32 that :meth:`pack` packed into ``q``."""
-        v = ti.Vector.zero(ti.f32, self.dim)
-        for k in ti.static(range(self.words)):
-            lo, hi = unpack_pair(q[k])
-            v[2 * k] = lo
-            if ti.static(2 * k + 1 < self.dim):
-                v[2 * k + 1] = hi
-        return v
-
-    @ti.func
-    def x_of(self, j):
-        """x_j, m: from ``xq`` if packed (valid after pack_motion), else from x."""
-        return self._read(self.x, self.xq, j)
-
-    @ti.func
-    def v_of(self, j):
-        """v_j, m/s: from ``vq`` if packed (valid after pack_motion), else from v."""
-        return self._read(self.v, self.vq, j)
-
-    @ti.func
-    def _read(self, plain: ti.template(), packed: ti.template(), j):
-        out = ti.Vector.zero(ti.f32, self.dim)
-        if ti.static(self.packed):
-            out = self.unpack(packed[j])
-        else:
-            out = plain[j]
-        return out
 
     @ti.func
     def permute(self, order: ti.template()):

@@ -155,11 +155,13 @@ class Painter:
         self.image = ti.Vector.field(4, ti.u8, (view.width, view.height))
 
     @ti.func
-    def _vorticity_task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _vorticity_task(
+        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
         ps = self.ps
         g = self.sim.kernel.grad(rij, r)
-        dv = ps.v[j] - ps.v[i]  # zero for j = i
-        w = self.sim.fluid.mass_of(j, fluid_j) / ps.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
+        dv = src.v[j] - ps.v[i]  # zero for j = i
+        w = self.sim.fluid.mass_of(j, fluid_j) / src.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
         acc += w

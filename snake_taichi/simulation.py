@@ -86,10 +86,7 @@ class Simulation:
         self.n_fluid = layout.count(FLUID)
         self.n_wall = layout.count(WALL)
         self.n_body_particles = layout.count(BODY)
-        # packed gathers pay on the CPU (LLVM's vector gathers); GPU backends differ in
-        # their 64-bit integer support and were not measured
-        packed = scene.sph.density == "continuity" and arch == "cpu"
-        self.ps = Particles(layout.n, self.dim, packed=packed)
+        self.ps = Particles(layout.n, self.dim)
         self.ps.load(layout)
         self.kernel = Kernel(scene.sph.kernel, self.dim, self.der.h)
         walls = scene.domain.walls
@@ -103,6 +100,7 @@ class Simulation:
             periodic,
             skin=skin,
             cap=list_capacity(self.dim, self.der.support * (1.0 + skin) / self.der.dx),
+            staged=arch == "cpu",  # the CPU's gathers are slow (grid.py); GPUs' are not
         )
         self.fluid = FluidModel(scene, self.der, self.ps, self.grid, self.kernel)
         self.bodies = Bodies(scene, self.der, layout, self.ps, self.kernel)

@@ -5,43 +5,49 @@ import pytest
 import taichi as ti
 
 from snake_taichi import backend
-from snake_taichi.grid import Grid
+from snake_taichi.grid import HEAVY_LANES, LIGHT_LANES, Grid
 from snake_taichi.particles import BODY, FLUID, WALL, Particles
 
 
 @ti.data_oriented
 class NeighbourProbe:
-    """Per particle: neighbour count, sum of neighbour ids and of their squares (``packed``:
-    through the loop that reads packed positions)."""
+    """Per particle: neighbour count, sum of neighbour ids and of their squares. With
+    ``lanes``, through the staged loop padded to that many slots (the ids read from the
+    copies, carried as rho), else through the plain loop."""
 
-    def __init__(self, grid: Grid, support: float, packed: bool = False) -> None:
+    def __init__(self, grid: Grid, support: float, lanes: int = 0) -> None:
         self.grid, n = grid, grid.ps.n
-        self.support, self.packed = support, packed
+        self.support, self.lanes = support, lanes
         self.count = ti.field(ti.i64, n)
         self.ids = ti.field(ti.i64, n)
         self.ids2 = ti.field(ti.i64, n)
 
     @ti.func
-    def _task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _task(self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
         # the lists reach past the support (the skin): count only j within it, as
         # kernel-weighted tasks do by vanishing there
-        pid = ti.cast(self.grid.ps.pid[j], ti.i64) * ti.select(r < self.support, 1, 0)
-        acc += ti.Vector([ti.select(r < self.support, 1, 0), pid, pid * pid], dt=ti.i64)
+        inside = ti.select(r < self.support, 1, 0)
+        pid = ti.cast(src.rho[j], ti.i64) * inside
+        acc += ti.Vector([inside, pid, pid * pid], dt=ti.i64)
+
+    @ti.func
+    def _at(self, i):
+        acc = ti.Vector([0, 0, 0], dt=ti.i64)
+        if ti.static(self.lanes):
+            self.grid.for_each_neighbour_staged(i, self._task, acc, ("rho",), self.lanes)
+        else:
+            self.grid.for_each_neighbour(i, self._task, acc)
+        pid = self.grid.ps.pid[i]
+        self.count[pid] = acc[0]
+        self.ids[pid] = acc[1]
+        self.ids2[pid] = acc[2]
 
     @ti.kernel
     def run(self):
-        if ti.static(self.packed):
-            self.grid.ps.pack_motion()
-        for i in range(self.grid.ps.n):
-            acc = ti.Vector([0, 0, 0], dt=ti.i64)
-            if ti.static(self.packed):
-                self.grid.for_each_neighbour_packed(i, self._task, acc)
-            else:
-                self.grid.for_each_neighbour(i, self._task, acc)
-            pid = self.grid.ps.pid[i]
-            self.count[pid] = acc[0]
-            self.ids[pid] = acc[1]
-            self.ids2[pid] = acc[2]
+        ps = self.grid.ps
+        for i in range(ps.n):
+            ps.rho[i] = ti.cast(ps.pid[i], ti.f32)  # exact below 2^24
+        self.grid.each(self._at)
 
 
 def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
@@ -54,15 +60,15 @@ def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
     return near.sum(axis=1), near @ ids, near @ (ids * ids)
 
 
-def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=None, packed=False):
+def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=None, lanes=0):
     """Probe counts after a rebuild at x; with ``moved`` (displacements), after the
-    particles moved by it without a rebuild (periodic axes wrapped); ``packed``: the
-    probe reads packed positions."""
+    particles moved by it without a rebuild (periodic axes wrapped); with ``lanes``,
+    through the staged loop (a grid that stages)."""
     backend.init("cpu")
-    ps = Particles(len(x), x.shape[1], packed=packed)
+    ps = Particles(len(x), x.shape[1])
     ps.x.from_numpy(x.astype(np.float32))
     ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
-    grid = Grid(ps, lower, upper, support, periodic, skin=skin, cap=cap)
+    grid = Grid(ps, lower, upper, support, periodic, skin=skin, cap=cap, staged=lanes > 0)
     grid.rebuild()
     if moved is not None:
         pid = ps.pid.to_numpy()
@@ -71,7 +77,7 @@ def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=Non
         per = np.asarray(periodic)
         new[:, per] = lo[per] + (new[:, per] - lo[per]) % length[per]
         ps.x.from_numpy(new.astype(np.float32))
-    probe = NeighbourProbe(grid, support, packed)
+    probe = NeighbourProbe(grid, support, lanes)
     probe.run()
     starts, counts = grid.start.to_numpy(), grid.count.to_numpy()
     assert counts.sum() == len(x)
@@ -108,15 +114,21 @@ def test_grid_matches_brute_force(name: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "periodic,packed", [((True, True), False), ((True, False), False), ((True, True), True)]
+    "periodic,lanes",
+    [
+        ((True, True), 0),
+        ((True, False), 0),
+        ((True, True), HEAVY_LANES),
+        ((True, False), LIGHT_LANES),
+    ],
 )
-def test_periodic_grid_matches_brute_force(periodic, packed: bool) -> None:
+def test_periodic_grid_matches_brute_force(periodic, lanes: int) -> None:
     rng = np.random.default_rng(3)
     x = rng.uniform(0, 1, size=(800, 2)) * [1.0, 0.5]
     x[:100, 0] = rng.uniform(0, 0.05, 100)  # crowd the seam
     x[100:200, 0] = rng.uniform(0.95, 1.0, 100)
     support = 0.1
-    _, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic, packed=packed)
+    _, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic, lanes=lanes)
     lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
     want = brute_force(x.astype(np.float32).astype(np.float64), support, lengths)
     for g, w in zip(got, want, strict=True):
@@ -134,12 +146,12 @@ def test_shortest_periodic_axis_counts_each_neighbour_once() -> None:
         assert np.array_equal(g, w)
 
 
-@pytest.mark.parametrize("packed", [False, True])
-def test_grid_3d_matches_brute_force(packed: bool) -> None:
+@pytest.mark.parametrize("lanes", [0, HEAVY_LANES])
+def test_grid_3d_matches_brute_force(lanes: int) -> None:
     rng = np.random.default_rng(5)
     x = rng.uniform(0, 1, size=(500, 3))
     periodic = (False, True, False)
-    _, got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, periodic, cap=160, packed=packed)
+    _, got = grid_result(x, (0.0,) * 3, (1.0,) * 3, 0.15, periodic, cap=160, lanes=lanes)
     want = brute_force(
         x.astype(np.float32).astype(np.float64), 0.15, np.array([np.inf, 1.0, np.inf])
     )
@@ -147,8 +159,8 @@ def test_grid_3d_matches_brute_force(packed: bool) -> None:
         assert np.array_equal(g, w)
 
 
-@pytest.mark.parametrize("periodic", [(True, True), (False, False)])
-def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic) -> None:
+@pytest.mark.parametrize("periodic,lanes", [((True, True), 0), ((False, False), HEAVY_LANES)])
+def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic, lanes: int) -> None:
     # Verlet (1967): after moves of up to skin * support / 2, every pair now within the
     # support is still in the lists (or found by the walk), across periodic seams too
     rng = np.random.default_rng(13)
@@ -160,7 +172,9 @@ def test_lists_stay_valid_while_particles_move_under_half_the_skin(periodic) -> 
     step *= (0.999 * half * rng.uniform(0, 1, len(x)))[:, None] / np.linalg.norm(step, axis=1)[
         :, None
     ]
-    grid, got = grid_result(x, (0.0, 0.0), (1.0, 0.5), support, periodic, skin, moved=step)
+    grid, got = grid_result(
+        x, (0.0, 0.0), (1.0, 0.5), support, periodic, skin, moved=step, lanes=lanes
+    )
     lengths = np.array([1.0 if periodic[0] else np.inf, 0.5 if periodic[1] else np.inf])
     want = brute_force(positions_by_pid(grid), support, lengths)
     for g, w in zip(got, want, strict=True):
@@ -182,7 +196,7 @@ class KindProbe:
         self.counts = ti.Vector.field(3, ti.i32, grid.ps.n)
 
     @ti.func
-    def _task(self, i, j, rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _task(self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
         inside = ti.select(r < self.support, 1, 0)
         is_fluid = ti.select(self.grid.ps.kind[j] == FLUID, 1, 0)
         wrong = 0
@@ -228,9 +242,10 @@ def test_lists_split_fluid_from_walls_and_boundaries(cap: int) -> None:
     assert not got[:, 2].any()
 
 
-def test_overflowing_lists_fall_back_to_the_grid() -> None:
+@pytest.mark.parametrize("lanes", [0, HEAVY_LANES])
+def test_overflowing_lists_fall_back_to_the_grid(lanes: int) -> None:
     x = configurations()["clustered"]
-    grid, got = grid_result(x, (0.0, 0.0), (1.0, 1.0), 0.07, (False, False), cap=6)
+    grid, got = grid_result(x, (0.0, 0.0), (1.0, 1.0), 0.07, (False, False), cap=6, lanes=lanes)
     assert grid.overflowed[None] > 100  # most clustered particles have more than 6
     want = brute_force(x.astype(np.float32).astype(np.float64), 0.07, None)
     for g, w in zip(got, want, strict=True):
