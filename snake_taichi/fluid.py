@@ -25,6 +25,10 @@ from .particles import BODY, FLUID, WALL, Particles
 from .schema import Scene
 
 ETA2 = 0.01  # eta^2 / h^2 regularising 1/r^2 (Monaghan 1992; Morris 1997)
+# the neighbour fields each pass reads (Grid.source names)
+CONTINUITY_FIELDS = ("v", "rho")
+FORCE_FIELDS = ("rho", "pr", "vw")
+WALL_FIELDS = ("p", "rho", "v")
 
 
 @ti.data_oriented
@@ -93,22 +97,22 @@ class FluidModel:
 
     @ti.func
     def _sum_task(
-        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
         acc += self.mass_of(j, fluid_j) * self.W.w(r)
 
     @ti.func
     def _wall_task(
-        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
         ps = self.ps
         w = self.W.w(r)
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
-        acc[0] += src.p[j] * w + src.rho[j] * self.g_vec().dot(rij) * w
+        acc[0] += nb["p"] * w + nb["rho"] * self.g_vec().dot(rij) * w
         acc[1] += w
         for a in ti.static(range(self.dim)):
-            acc[2 + a] += src.v[j][a] * w
+            acc[2 + a] += nb["v"][a] * w
 
     @ti.func
     def update_density(self, dt):
@@ -119,15 +123,35 @@ class FluidModel:
         """
         ps = self.ps
         if ti.static(self.continuity):
-            self.grid.each(self._density_rate_at)
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID:
+                    d = 0.0
+                    self.grid.for_each_neighbour_staged(
+                        i, self._continuity_task, d, CONTINUITY_FIELDS, HEAVY_LANES
+                    )
+                    ps.drho[i] = d
             for i in range(ps.n):
                 if ps.kind[i] == FLUID:
                     ps.rho[i] += ps.drho[i] * dt
-        self.grid.each(self._state_at)
+        for i in range(ps.n):
+            if ps.kind[i] == FLUID:
+                if ti.static(not self.continuity):
+                    rho = 0.0
+                    self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
+                    if ti.static(self.solid_in_density):
+                        solid = self.bodies.kernel_density(i)
+                        self.solid[i] = solid
+                        rho += solid
+                    ps.rho[i] = rho
+                ps.p[i] = self.pressure(ps.rho[i])
+                irho = 1.0 / ps.rho[i]
+                ps.pr[i] = ps.p[i] * irho * irho
+            if ps.kind[i] != WALL:
+                ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
-                self.grid.for_each_neighbour(i, self._wall_task, acc)
+                self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
                 p, vw = 0.0, ti.Vector.zero(ti.f32, self.dim)
                 if acc[1] > 0.0:
                     p = acc[0] / acc[1]
@@ -141,37 +165,9 @@ class FluidModel:
                 ps.pr[i] = p * irho * irho
                 ps.vw[i] = vw
 
-    @ti.func
-    def _density_rate_at(self, i):
-        ps = self.ps
-        if ps.kind[i] == FLUID:
-            d = 0.0
-            self.grid.for_each_neighbour_staged(
-                i, self._continuity_task, d, ("v", "rho"), HEAVY_LANES
-            )
-            ps.drho[i] = d
-
-    @ti.func
-    def _state_at(self, i):
-        ps = self.ps
-        if ps.kind[i] == FLUID:
-            if ti.static(not self.continuity):
-                rho = 0.0
-                self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
-                if ti.static(self.solid_in_density):
-                    solid = self.bodies.kernel_density(i)
-                    self.solid[i] = solid
-                    rho += solid
-                ps.rho[i] = rho
-            ps.p[i] = self.pressure(ps.rho[i])
-            irho = 1.0 / ps.rho[i]
-            ps.pr[i] = ps.p[i] * irho * irho
-        if ps.kind[i] != WALL:
-            ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
-
     # ------------------------------------------------------------ forces
     @ti.func
-    def pair_accel(self, i, j, src: ti.template(), rij, r, fluid_j: ti.template()):
+    def pair_accel(self, i, j, nb: ti.template(), rij, r, fluid_j: ti.template()):
         """Acceleration of fluid particle i due to particle j (any kind), m/s^2.
 
         Branch-free (kinds chosen with selects), so that the neighbour loop vectorises;
@@ -186,8 +182,8 @@ class FluidModel:
         body = kj == BODY
         # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
         # pushes, never pulls: tension is not mirrored
-        rho_j = ti.select(body, rho_i, src.rho[j])
-        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + src.pr[j])
+        rho_j = ti.select(body, rho_i, nb["rho"])
+        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + nb["pr"])
         # one division for 1/r, 1/(r^2 + eta^2), 1/(rho_i + rho_j) and 1/rho_j (cheaper
         # than gathering 1/rho_j: the HD snake's force pass 7% faster)
         rs, s2, rsum = ti.max(r, self.W.r_min), r * r + self.eta2, rho_i + rho_j
@@ -197,7 +193,7 @@ class FluidModel:
         inv_r2e = inv * rs * rsum
         mj = self.mass_of(j, fluid_j)
         res = -mj * pterm * gw
-        vij = ps.v[i] - src.vw[j]
+        vij = ps.v[i] - nb["vw"]
         visc = mj
         if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
             visc = ti.select(kj == WALL, 0.0, mj)
@@ -212,21 +208,21 @@ class FluidModel:
 
     @ti.func
     def _force_task(
-        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
-        acc += self.pair_accel(i, j, src, rij, r, fluid_j)
+        acc += self.pair_accel(i, j, nb, rij, r, fluid_j)
 
     @ti.func
     def _continuity_task(
-        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
         ps = self.ps
         kj = FLUID
-        vj = src.v[j]
+        vj = nb["v"]
         if ti.static(not fluid_j):
             kj = ps.kind[j]
             vj = ti.select(kj == WALL, ti.Vector.zero(ti.f32, self.dim), vj)
-        rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, src.rho[j]
+        rs, s2, rho_j = ti.max(r, self.W.r_min), r * r + self.eta2, nb["rho"]
         inv = 1.0 / (rs * s2 * rho_j)  # one division for 1/r, 1/(r^2 + eta^2) and 1/rho_j
         gw = (self.W.dw(r) * inv * s2 * rho_j) * rij
         mj = self.mass_of(j, fluid_j)
@@ -240,33 +236,31 @@ class FluidModel:
 
     @ti.func
     def _reaction_task(
-        self, b, i, src: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
+        self, b, i, nb: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
     ):
-        # a boundary particle's list holds fluid only; its walk reads the kinds
+        # a boundary particle's list holds fluid only; its walk reads the kinds. Here
+        # the pair's j is b itself
+        own = {name: self.grid.source[name][b] for name in ti.static(FORCE_FIELDS)}
         if ti.static(fluid_i):
-            acc -= self.m0 * self.pair_accel(i, b, self.ps, -rbi, r, False)
+            acc -= self.m0 * self.pair_accel(i, b, own, -rbi, r, False)
         elif self.ps.kind[i] == FLUID:
-            acc -= self.ps.mass[i] * self.pair_accel(i, b, self.ps, -rbi, r, False)
-
-    @ti.func
-    def _accel_at(self, i):
-        ps = self.ps
-        if ps.kind[i] == FLUID:
-            acc = self.g_vec()
-            self.grid.for_each_neighbour_staged(
-                i, self._force_task, acc, ("rho", "pr", "vw"), HEAVY_LANES
-            )
-            if ti.static(self.has_kernel_bodies):
-                acc += self.bodies.kernel_accel(i)
-            ps.a[i] = acc
+            acc -= self.ps.mass[i] * self.pair_accel(i, b, own, -rbi, r, False)
 
     @ti.func
     def update_forces(self):
         """Fluid accelerations (and density rates); fluid forces on body particles."""
         ps = self.ps
-        self.grid.each(self._accel_at)
+        for i in range(ps.n):
+            if ps.kind[i] == FLUID:
+                acc = self.g_vec()
+                self.grid.for_each_neighbour_staged(
+                    i, self._force_task, acc, FORCE_FIELDS, HEAVY_LANES
+                )
+                if ti.static(self.has_kernel_bodies):
+                    acc += self.bodies.kernel_accel(i)
+                ps.a[i] = acc
         for b in range(ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)
-                self.grid.for_each_neighbour(b, self._reaction_task, f)
+                self.grid.for_each_neighbour(b, self._reaction_task, f, ())
                 ps.fb[b] = f

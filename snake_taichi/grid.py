@@ -41,7 +41,6 @@ ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells ar
 MOVED_BLOCK = 1024  # particles per block of the displacement reduction
 HEAVY_LANES = 8  # a staged pair-force loop runs in multiples of this (one vector iteration)
 LIGHT_LANES = 32  # a staged kernel-sum loop: 8 lanes, interleaved 4 times
-STAGE_CHUNK = 256  # particles per chunk of a staged pass (each chunk has its copy slots)
 
 
 @ti.data_oriented
@@ -101,10 +100,12 @@ class Grid:
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
         self.staged = bool(staged)
-        self.n_chunks = (n + STAGE_CHUNK - 1) // STAGE_CHUNK
-        self.slots = self.cap + LIGHT_LANES  # a padded list fits
-        self.copy = NeighbourCopy(dim, self.n_chunks * self.slots if staged else 1)
-        self.source = {name: getattr(particles, name) for name in self.copy.of}
+        # entries of the staged loops' local copies: a padded list fits
+        self.slots = (self.cap + LIGHT_LANES - 1) // LIGHT_LANES * LIGHT_LANES
+        # the fields a pair task may ask for, by name, and their widths (0: scalar)
+        self.source = {name: getattr(particles, name) for name in ("v", "vw", "rho", "pr", "p")}
+        self.width = {name: (dim if name in ("v", "vw") else 0) for name in self.source}
+        self.parts = {name: max(1, w) for name, w in self.width.items()}  # components
 
     @ti.func
     def cell_of(self, x):
@@ -321,25 +322,10 @@ class Grid:
         return parts
 
     @ti.func
-    def each(self, body: ti.template()):
-        """Call ``body(i)`` for every particle i, in parallel.
-
-        Staged (CPU), the particles go in chunks of ``STAGE_CHUNK``, each run by one
-        thread in turn: the staged loops of i use chunk i // STAGE_CHUNK's copy slots.
-        """
-        if ti.static(self.staged):
-            for c in range(self.n_chunks):
-                for i in range(c * STAGE_CHUNK, ti.min((c + 1) * STAGE_CHUNK, self.ps.n)):
-                    body(i)
-        else:
-            for i in range(self.ps.n):
-                body(i)
-
-    @ti.func
-    def walk(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, ps, rij, r, acc, False)`` for the j within r_l of i that its
+    def walk(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
+        """Call ``task(i, j, nb, rij, r, acc, False)`` for the j within r_l of i that its
         list would hold, walking the cells (the fluid layer's, and for a fluid particle
-        the other layer's too).
+        the other layer's too); ``nb``: j's fields ``names``.
 
         ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
         hold the particles where they were at the rebuild; every j within the kernel
@@ -358,12 +344,13 @@ class Grid:
                         rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                         r2 = rij.norm_sqr()
                         if r2 < self.reach2:
-                            task(i, j, ps, rij, ti.sqrt(r2), acc, False)
+                            nb = {name: self.source[name][j] for name in ti.static(names)}
+                            task(i, j, nb, rij, ti.sqrt(r2), acc, False)
 
     @ti.func
-    def for_each_neighbour(self, i, task: ti.template(), acc: ti.template()):
-        """Call ``task(i, j, src, rij, r, acc, fluid_j)`` for every j in i's list (i
-        included); the task reads j's fields as ``src.<field>[j]``.
+    def for_each_neighbour(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
+        """Call ``task(i, j, nb, rij, r, acc, fluid_j)`` for every j in i's list (i
+        included), ``nb`` a dict of j's fields ``names`` (of :attr:`source`).
 
         The list holds every particle within the kernel support of i and some up to
         r_l away: tasks must vanish beyond the support, as kernel-weighted sums do.
@@ -373,9 +360,9 @@ class Grid:
         boundary particles, which only a fluid particle's list holds), and over every
         neighbour of a particle that walks the cells. Each loop has no branch, so LLVM
         vectorises it (8 neighbours at a time, gathered). A particle whose list
-        overflowed walks the grid instead. Here ``src`` is always the particles.
+        overflowed walks the grid instead.
         """
-        self._list_loops(i, task, acc, False)
+        self._list_loops(i, task, acc, names, False)
 
     @ti.func
     def for_each_neighbour_staged(
@@ -386,49 +373,83 @@ class Grid:
         names: ti.template(),
         lanes: ti.template(),
     ):
-        """:meth:`for_each_neighbour` for a pass run through :meth:`each`, over copies of
-        the fluid neighbours' x and the fields ``names`` (of :class:`NeighbourCopy`).
+        """:meth:`for_each_neighbour` for a pass whose gathers dominate.
 
-        Staged (CPU): a scalar loop copies them, in list order, into the chunk's slots,
-        then the task loop reads them there with contiguous vector loads, ``src`` the
-        copy and j a slot. The copy pays where hardware gathers are slow: on the
-        2-core development machine a vector loop gathering 4 fields took 17 cycles per
-        entry, a scalar one 6. The copy is padded to a multiple of ``lanes`` slots (i's
-        own fields, at r_l: beyond the support), so that the task loop runs whole
-        vector iterations: ``HEAVY_LANES`` for a pair force, ``LIGHT_LANES`` for a
-        kernel sum (LLVM interleaves a light loop 4 times). Not staged (GPU backends),
-        the light loop is padded the same way, over the particles' own fields.
+        Staged (CPU): a scalar loop first copies the fluid neighbours' j, x and fields
+        ``names``, in list order, into arrays local to the thread, then the task loop
+        reads them there with contiguous vector loads. On the 2-core development
+        machine a vector loop gathering 4 fields took 17 cycles per entry, a scalar
+        one 6. The copies are padded to a multiple of ``lanes`` entries (i's own
+        fields, at r_l: beyond the support), so that the task loop runs whole vector
+        iterations: ``HEAVY_LANES`` for a pair force, ``LIGHT_LANES`` for a kernel sum
+        (LLVM interleaves a light loop 4 times). Not staged (GPU backends), the loops
+        gather, the light one padded the same way.
         """
         if ti.static(not self.staged):
-            self._list_loops(i, task, acc, ti.static(lanes == LIGHT_LANES))
+            self._list_loops(i, task, acc, names, ti.static(lanes == LIGHT_LANES))
         elif self.n_nbr[i] + self.n_other[i] > self.cap:
-            self.walk(i, task, acc)
+            self.walk(i, task, acc, names)
         else:
-            ps, cp = self.ps, self.copy
+            ps = self.ps
             xi = ps.x[i]
             base, nf = i * self.stride, self.n_nbr[i]
-            s0 = (i // STAGE_CHUNK) * self.slots
+            # one local array per component: contiguous vector loads in the task loop
+            js = ti.Vector.zero(ti.i32, self.slots)
+            xs = [ti.Vector.zero(ti.f32, self.slots) for _ in ti.static(range(self.dim))]
+            copy = {
+                name: [
+                    ti.Vector.zero(ti.f32, self.slots) for _ in ti.static(range(self.parts[name]))
+                ]
+                for name in ti.static(names)
+            }
             for k in range(nf):
                 j = self.nbr[base + k]
                 if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
                     break
-                cp.x[s0 + k] = ps.x[j]
+                js[k] = j
+                self._put(xs, k, ps.x[j], self.dim)
                 for name in ti.static(names):
-                    cp.of[name][s0 + k] = self.source[name][j]
+                    self._put(copy[name], k, self.source[name][j], self.width[name])
             stop = (nf + lanes - 1) // lanes * lanes
             for k in range(nf, stop):
-                for name in ti.static(names):
-                    cp.of[name][s0 + k] = self.source[name][i]  # finite, any values
+                js[k] = i
+                for name in ti.static(names):  # finite values, any
+                    self._put(copy[name], k, self.source[name][i], self.width[name])
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
-            for k in range(s0, s0 + stop):
-                rij = ti.select(k < s0 + nf, self.nearest_image(xi - cp.x[k]), far)
-                task(i, k, cp, rij, ti.sqrt(rij.norm_sqr()), acc, True)
-            self._other_loop(i, task, acc)
+            for k in range(stop):
+                rij = ti.select(k < nf, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
+                nb = {name: self._get(copy[name], k, self.width[name]) for name in ti.static(names)}
+                task(i, js[k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            self._other_loop(i, task, acc, names)
 
     @ti.func
-    def _list_loops(self, i, task: ti.template(), acc: ti.template(), padded: ti.template()):
+    def _put(self, arr: ti.template(), k, value, width: ti.template()):
+        """Slot k of the component arrays ``arr`` := value (a scalar for width 0)."""
+        if ti.static(width == 0):
+            arr[0][k] = value
+        else:
+            for d in ti.static(range(width)):
+                arr[d][k] = value[d]
+
+    @ti.func
+    def _get(self, arr: ti.template(), k, width: ti.template()):
+        """Slot k of the component arrays ``arr``: a scalar (width 0) or a vector."""
+        if ti.static(width == 0):
+            return arr[0][k]
+        else:
+            return ti.Vector([arr[d][k] for d in ti.static(range(width))])
+
+    @ti.func
+    def _list_loops(
+        self,
+        i,
+        task: ti.template(),
+        acc: ti.template(),
+        names: ti.template(),
+        padded: ti.template(),
+    ):
         if self.n_nbr[i] + self.n_other[i] > self.cap:
-            self.walk(i, task, acc)
+            self.walk(i, task, acc, names)
         else:
             ps = self.ps
             xi = ps.x[i]
@@ -442,29 +463,17 @@ class Grid:
                 rij = self.nearest_image(xi - ps.x[j])
                 if ti.static(padded):
                     rij = ti.select(k < base + nf, rij, far)
-                task(i, j, ps, rij, ti.sqrt(rij.norm_sqr()), acc, True)
-            self._other_loop(i, task, acc)
+                nb = {name: self.source[name][j] for name in ti.static(names)}
+                task(i, j, nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+            self._other_loop(i, task, acc, names)
 
     @ti.func
-    def _other_loop(self, i, task: ti.template(), acc: ti.template()):
+    def _other_loop(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
         ps = self.ps
         xi = ps.x[i]
         base = i * self.stride
         for k in range(base + self.stride - self.n_other[i], base + self.stride):
             j = self.nbr[k]
             rij = self.nearest_image(xi - ps.x[j])
-            task(i, j, ps, rij, ti.sqrt(rij.norm_sqr()), acc, False)
-
-
-@ti.data_oriented
-class NeighbourCopy:
-    """The staged loops' copies of neighbour fields, named as in :class:`Particles`:
-    ``slots`` per chunk of particles, one entry unless staged."""
-
-    def __init__(self, dim: int, size: int) -> None:
-        self.x = ti.Vector.field(dim, ti.f32, size)  # m
-        self.v = ti.Vector.field(dim, ti.f32, size)  # m/s
-        self.vw = ti.Vector.field(dim, ti.f32, size)  # m/s
-        self.rho = ti.field(ti.f32, size)  # kg/m^dim
-        self.pr = ti.field(ti.f32, size)  # p / rho^2
-        self.of = {"v": self.v, "vw": self.vw, "rho": self.rho, "pr": self.pr}  # by name
+            nb = {name: self.source[name][j] for name in ti.static(names)}
+            task(i, j, nb, rij, ti.sqrt(rij.norm_sqr()), acc, False)

@@ -156,12 +156,12 @@ class Painter:
 
     @ti.func
     def _vorticity_task(
-        self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
         ps = self.ps
         g = self.sim.kernel.grad(rij, r)
-        dv = src.v[j] - ps.v[i]  # zero for j = i
-        w = self.sim.fluid.mass_of(j, fluid_j) / src.rho[j] * (dv[1] * g[0] - dv[0] * g[1])
+        dv = nb["v"] - ps.v[i]  # zero for j = i
+        w = self.sim.fluid.mass_of(j, fluid_j) / nb["rho"] * (dv[1] * g[0] - dv[0] * g[1])
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
         acc += w
@@ -180,7 +180,7 @@ class Painter:
                     q = ps.p[i]
                 else:
                     if ti.static(self.dim == 2):
-                        self.sim.grid.for_each_neighbour(i, self._vorticity_task, q)
+                        self.sim.grid.for_each_neighbour(i, self._vorticity_task, q, ("v", "rho"))
                 s = ti.math.clamp((q - self.lo) / (self.hi - self.lo), 0.0, 1.0)
                 c = self.lut[ti.cast(s * (self.n_lut - 1), ti.i32)]
             self.col[ps.pid[i]] = c

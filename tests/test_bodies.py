@@ -493,8 +493,10 @@ def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
     # 1/L = 1.75/m (error x gain = 1.8/m), and the swimmer turns along that arc at
     # ~U/L ~ 0.09 rad/s: ~0.2 rad in the 2 s after the one-cycle ramp. How far it has
     # turned at 3 s is chaotic: six runs whose fluid started 1e-7 m apart (the code
-    # before and after a change of rounding) ended at 0.098 to 0.243 rad. The test asks
-    # for more than the straight swimmer's bound, 0.05 rad, on the right side.
+    # before and after a change of rounding) ended at 0.098 to 0.243 rad. Without the
+    # hold, six such runs ended within 0.076 rad of straight (0.008 to 0.076), on
+    # either side. The test asks for less than 0.1 rad without the hold, and for more
+    # than 0.05 rad on the commanded side with it.
     sim = Simulation(small_swimmer(gain, heading))
     ts, hs = [], []
     while sim.t < 3.0:
@@ -509,7 +511,7 @@ def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
     t, h = np.asarray(ts), np.asarray(hs)
     last = h[t > 2.5].mean()  # the heading over the last half cycle
     if gain == 0.0:
-        assert abs(last) < 0.05
+        assert abs(last) < 0.1
     else:
         assert math.copysign(1.0, heading) * last > 0.05
         assert h[(t > 1.5) & (t <= 2.0)].mean() * heading > 0  # turning since the ramp

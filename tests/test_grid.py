@@ -11,9 +11,10 @@ from snake_taichi.particles import BODY, FLUID, WALL, Particles
 
 @ti.data_oriented
 class NeighbourProbe:
-    """Per particle: neighbour count, sum of neighbour ids and of their squares. With
-    ``lanes``, through the staged loop padded to that many slots (the ids read from the
-    copies, carried as rho), else through the plain loop."""
+    """Per particle: neighbour count, sum of neighbour ids and of their squares, read
+    from the neighbour's copied fields (its id carried as rho), and how many neighbours
+    came with another particle's fields. With ``lanes``, through the staged loop padded
+    to that many entries, else through the plain loop."""
 
     def __init__(self, grid: Grid, support: float, lanes: int = 0) -> None:
         self.grid, n = grid, grid.ps.n
@@ -21,33 +22,33 @@ class NeighbourProbe:
         self.count = ti.field(ti.i64, n)
         self.ids = ti.field(ti.i64, n)
         self.ids2 = ti.field(ti.i64, n)
+        self.mixed = ti.field(ti.i64, n)
 
     @ti.func
-    def _task(self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _task(self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
         # the lists reach past the support (the skin): count only j within it, as
         # kernel-weighted tasks do by vanishing there
         inside = ti.select(r < self.support, 1, 0)
-        pid = ti.cast(src.rho[j], ti.i64) * inside
-        acc += ti.Vector([inside, pid, pid * pid], dt=ti.i64)
-
-    @ti.func
-    def _at(self, i):
-        acc = ti.Vector([0, 0, 0], dt=ti.i64)
-        if ti.static(self.lanes):
-            self.grid.for_each_neighbour_staged(i, self._task, acc, ("rho",), self.lanes)
-        else:
-            self.grid.for_each_neighbour(i, self._task, acc)
-        pid = self.grid.ps.pid[i]
-        self.count[pid] = acc[0]
-        self.ids[pid] = acc[1]
-        self.ids2[pid] = acc[2]
+        pid = ti.cast(nb["rho"], ti.i64) * inside
+        mixed = ti.select(self.grid.ps.pid[j] != ti.cast(nb["rho"], ti.i32), 1, 0) * inside
+        acc += ti.Vector([inside, pid, pid * pid, mixed], dt=ti.i64)
 
     @ti.kernel
     def run(self):
         ps = self.grid.ps
         for i in range(ps.n):
             ps.rho[i] = ti.cast(ps.pid[i], ti.f32)  # exact below 2^24
-        self.grid.each(self._at)
+        for i in range(ps.n):
+            acc = ti.Vector([0, 0, 0, 0], dt=ti.i64)
+            if ti.static(self.lanes):
+                self.grid.for_each_neighbour_staged(i, self._task, acc, ("rho",), self.lanes)
+            else:
+                self.grid.for_each_neighbour(i, self._task, acc, ("rho",))
+            pid = ps.pid[i]
+            self.count[pid] = acc[0]
+            self.ids[pid] = acc[1]
+            self.ids2[pid] = acc[2]
+            self.mixed[pid] = acc[3]
 
 
 def brute_force(x: np.ndarray, support: float, lengths: np.ndarray | None):
@@ -79,6 +80,7 @@ def grid_result(x, lower, upper, support, periodic, skin=0.25, cap=64, moved=Non
         ps.x.from_numpy(new.astype(np.float32))
     probe = NeighbourProbe(grid, support, lanes)
     probe.run()
+    assert not probe.mixed.to_numpy().any()  # each neighbour's fields are its own
     starts, counts = grid.start.to_numpy(), grid.count.to_numpy()
     assert counts.sum() == len(x)
     assert np.all(starts == np.concatenate([[0], np.cumsum(counts)[:-1]]))
@@ -196,7 +198,7 @@ class KindProbe:
         self.counts = ti.Vector.field(3, ti.i32, grid.ps.n)
 
     @ti.func
-    def _task(self, i, j, src: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
+    def _task(self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
         inside = ti.select(r < self.support, 1, 0)
         is_fluid = ti.select(self.grid.ps.kind[j] == FLUID, 1, 0)
         wrong = 0
@@ -208,7 +210,7 @@ class KindProbe:
     def run(self):
         for i in range(self.grid.ps.n):
             acc = ti.Vector([0, 0, 0])
-            self.grid.for_each_neighbour(i, self._task, acc)
+            self.grid.for_each_neighbour(i, self._task, acc, ())
             self.counts[self.grid.ps.pid[i]] = acc
 
 
