@@ -41,6 +41,7 @@ def save(sim: Simulation, path: Path, **extra: Any) -> None:
     if sim.bodies.active:
         data.update({f"b_{k}": getattr(sim.bodies, k).to_numpy() for k in _BODY_FIELDS})
     data["grid_x_ref"] = sim.grid.x_ref.to_numpy()
+    data["grid_shape"] = np.asarray(sim.grid.shape)
     s = sim.stats
     data.update(
         t=np.float64(sim.t),
@@ -65,10 +66,13 @@ def load(sim: Simulation, path: Path) -> dict[str, Any]:
         if sim.bodies.active:
             for k in _BODY_FIELDS:
                 getattr(sim.bodies, k).from_numpy(data[f"b_{k}"])
-        if "grid_x_ref" in data.files:
+        # the saved order is sorted by the writer's cells: the lists are restored only
+        # into the same cells (not, say, from the API with another neighbour skin)
+        same_cells = "grid_shape" not in data.files or tuple(data["grid_shape"]) == sim.grid.shape
+        if "grid_x_ref" in data.files and same_cells:
             sim.grid.x_ref.from_numpy(data["grid_x_ref"])
             sim.grid.rebuild_at_reference()
-        else:  # written before the neighbour lists: rebuild them on the next step
+        else:  # written before the neighbour lists, or for other cells: rebuild them
             sim.state_changed()
         sim.t = float(data["t"])
         sim.steps = int(data["steps"])

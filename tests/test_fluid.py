@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import periodic_box, preset, scene_from
 
+from snake_taichi import checkpoint
 from snake_taichi.particles import FLUID
 from snake_taichi.simulation import Simulation
 
@@ -173,6 +174,26 @@ def run_with_skin(name: str, skin: float, steps: int) -> Simulation:
         sim.step()
         sim.check()
     return sim
+
+
+def test_checkpoint_loads_into_other_cells(tmp_path) -> None:
+    # The checkpoint's particle order is sorted by its writer's cells; loaded into a grid
+    # of other cells (another skin), the lists are rebuilt, not restored, and the flow
+    # continues as the writer's does, to f32 rounding (the order of the neighbour sums).
+    # Restored into the wrong cells, the lists missed neighbours: 0.058 dx (99th
+    # percentile) after 30 steps.
+    a = run_with_skin("dam_break", 0.1, 30)
+    checkpoint.save(a, tmp_path / "c.npz")
+    b = Simulation(preset("dam_break", sph__neighbour_skin=0.3, render__enabled=False))
+    assert b.grid.shape != a.grid.shape
+    checkpoint.load(b, tmp_path / "c.npz")
+    for sim in (a, b):
+        for _ in range(30):
+            sim.step()
+            sim.check()
+    assert abs(b.t - a.t) < 1e-3 * a.t
+    dev = np.abs(a.positions() - b.positions()).max(axis=1) / a.der.dx
+    assert np.percentile(dev, 99) < 1e-3, np.percentile(dev, 99)
 
 
 @pytest.mark.parametrize(("name", "steps"), [("dam_break", 300), ("sea_snake", 100)])
