@@ -376,14 +376,14 @@ class Grid:
         """:meth:`for_each_neighbour` for a pass whose gathers dominate.
 
         Staged (CPU): a scalar loop first copies the fluid neighbours' j, x and fields
-        ``names``, in list order, into arrays local to the thread, then the task loop
-        reads them there with contiguous vector loads. On the 2-core development
-        machine a vector loop gathering 4 fields took 17 cycles per entry, a scalar
-        one 6. The copies are padded to a multiple of ``lanes`` entries (i's own
-        fields, at r_l: beyond the support), so that the task loop runs whole vector
-        iterations: ``HEAVY_LANES`` for a pair force, ``LIGHT_LANES`` for a kernel sum
-        (LLVM interleaves a light loop 4 times). Not staged (GPU backends), the loops
-        gather, the light one padded the same way.
+        ``names``, in list order, into arrays local to i's iteration (on the thread's
+        stack), then the task loop reads them there with contiguous vector loads. On
+        the 2-core development machine a vector loop gathering 4 fields took 17 cycles
+        per entry, a scalar one 6. The copies are padded to a multiple of ``lanes``
+        entries (i's own fields, at r_l: beyond the support), so that the task loop
+        runs whole vector iterations: ``HEAVY_LANES`` for a pair force, ``LIGHT_LANES``
+        for a kernel sum (LLVM interleaves a light loop 4 times). Not staged (GPU
+        backends), the loops gather, the light one padded the same way.
         """
         if ti.static(not self.staged):
             self._list_loops(i, task, acc, names, ti.static(lanes == LIGHT_LANES))
