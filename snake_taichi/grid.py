@@ -105,7 +105,6 @@ class Grid:
         # the fields a pair task may ask for, by name, and their widths (0: scalar)
         self.source = {name: getattr(particles, name) for name in ("v", "vw", "rho", "pr", "p")}
         self.width = {name: (dim if name in ("v", "vw") else 0) for name in self.source}
-        self.parts = {name: max(1, w) for name, w in self.width.items()}  # components
 
     @ti.func
     def cell_of(self, x):
@@ -322,6 +321,11 @@ class Grid:
         return parts
 
     @ti.func
+    def walks(self, i):
+        """Whether i's list overflowed at the rebuild, so that its loops walk the cells."""
+        return self.n_nbr[i] + self.n_other[i] > self.cap
+
+    @ti.func
     def walk(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
         """Call ``task(i, j, nb, rij, r, acc, False)`` for the j within r_l of i that its
         list would hold, walking the cells (the fluid layer's, and for a fluid particle
@@ -387,7 +391,7 @@ class Grid:
         """
         if ti.static(not self.staged):
             self._list_loops(i, task, acc, names, ti.static(lanes == LIGHT_LANES))
-        elif self.n_nbr[i] + self.n_other[i] > self.cap:
+        elif self.walks(i):
             self.walk(i, task, acc, names)
         else:
             ps = self.ps
@@ -398,7 +402,8 @@ class Grid:
             xs = [ti.Vector.zero(ti.f32, self.slots) for _ in ti.static(range(self.dim))]
             copy = {
                 name: [
-                    ti.Vector.zero(ti.f32, self.slots) for _ in ti.static(range(self.parts[name]))
+                    ti.Vector.zero(ti.f32, self.slots)
+                    for _ in ti.static(range(max(1, self.width[name])))
                 ]
                 for name in ti.static(names)
             }
@@ -448,7 +453,7 @@ class Grid:
         names: ti.template(),
         padded: ti.template(),
     ):
-        if self.n_nbr[i] + self.n_other[i] > self.cap:
+        if self.walks(i):
             self.walk(i, task, acc, names)
         else:
             ps = self.ps
