@@ -15,11 +15,17 @@ source each time a ``ti.func`` is inlined:
 Both results are functions of the source alone, so remembering them changes no
 message and no IR. It saves ~1.4 s of a 5.3 s warm start (HD snake, 10k particles, on
 the slow 2-core machine of bench/README.md).
+
+The headers that are built (the ~5,700 distinct nodes) wrap each source and caret
+line to 80 columns with ``textwrap.TextWrapper``, which splits it into words with a
+regular expression even when it fits; :class:`_FittingWrapper` returns such a line
+as the wrapper would, without the split (~0.2 s of that start).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from textwrap import TextWrapper
 from typing import Any
 
 _PATCHED_SERIES = (1, 7)  # the Taichi releases whose internals this was written for
@@ -37,6 +43,7 @@ def memoise() -> None:
     if getattr(ctx_cls.get_pos_info, "_memoised", False):
         return
     ctx_cls.get_pos_info = _memoised_pos_info(ctx_cls.get_pos_info)
+    ast_transformer_utils.TextWrapper = _FittingWrapper
     kernel_impl.getsourcelines = _memoised_by_function(kernel_impl.getsourcelines)
     kernel_impl.getsourcefile = _memoised_by_function(kernel_impl.getsourcefile)
 
@@ -75,3 +82,18 @@ def _memoised_by_function(read: Callable[[Any], Any]) -> Callable[[Any], Any]:
         return memo[func]
 
     return cached
+
+
+class _FittingWrapper(TextWrapper):
+    """``TextWrapper`` with a shortcut for a line that fits in ``width`` columns.
+
+    With the defaults Taichi uses, a fitting line of printable ASCII (no tabs, only
+    spaces for whitespace) comes back as one line without its trailing spaces, or as
+    no line if it is blank; anything else takes the full algorithm.
+    """
+
+    def wrap(self, text: str) -> list[str]:
+        if len(text) <= self.width and text.isascii() and text.isprintable():
+            line = text.rstrip(" ")
+            return [line] if line else []
+        return super().wrap(text)

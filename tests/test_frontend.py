@@ -1,12 +1,16 @@
 """The memoised Taichi frontend (snake_taichi.frontend) keeps Taichi's error messages."""
 
 import inspect
+import textwrap
+from pathlib import Path
 
 import pytest
 import taichi as ti
+from taichi.lang.ast import ast_transformer_utils
 from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
 
-from snake_taichi import backend
+import snake_taichi
+from snake_taichi import backend, frontend
 
 spare_value = 1.0  # as long a name as not_defined: its node spans the same columns
 
@@ -53,3 +57,33 @@ def test_memoised_frontend_names_the_failing_line_after_inlining_the_same_functi
     carets = message.splitlines()[message.splitlines().index(source) + 1]
     assert carets.strip() == "^" * len("not_defined")
     assert source.index("not_defined") == carets.index("^")
+
+
+def _lines_to_wrap() -> list[str]:
+    """Every line of this package's and Taichi's Python sources, each also as the caret
+    line Taichi pads under it, and edge cases around the 80-column width."""
+    lines = []
+    for root in (Path(snake_taichi.__file__).parent, Path(ti.__file__).parent):
+        for path in sorted(root.rglob("*.py")):
+            lines += path.read_text(encoding="utf-8").splitlines()
+    carets = [" " * (len(t) // 3) + "^" * (len(t) // 2) for t in lines]
+    carets = [c + " " * (len(t) - len(c)) for c, t in zip(carets, lines, strict=True)]
+    edges = ["", " ", " " * 80, " " * 81, "x" * 80, "x" * 81, " " * 79 + "x", "a-b " * 20]
+    edges += ["\tx = 1", "x = 1  \t", "y = 'é'   ", "z\x0bw", "    " + "word " * 15 + "  "]
+    return lines + carets + edges
+
+
+def test_fitting_wrapper_wraps_every_line_as_textwrap_does():
+    fast, full = frontend._FittingWrapper(width=80), textwrap.TextWrapper(width=80)
+    lines = _lines_to_wrap()
+    assert len(lines) > 50_000
+    shortcut = 0
+    for line in lines:
+        assert fast.wrap(line) == full.wrap(line), repr(line)
+        shortcut += len(line) <= 80 and line.isascii() and line.isprintable()
+    assert shortcut > 0.9 * len(lines)  # the shortcut is what the check exercised
+
+
+def test_memoise_installs_the_fitting_wrapper():
+    backend.init("cpu")
+    assert ast_transformer_utils.TextWrapper is frontend._FittingWrapper
