@@ -10,9 +10,10 @@ source each time a ``ti.func`` is inlined:
   of the ~16,000 nodes the HD snake's kernels expand to; 72% of the calls repeat a
   node already seen;
 - the source lines and file of the function (``inspect.getsourcelines``), for each of
-  its ~380 inlined calls.
+  its ~380 inlined calls, and each of those lines passed through ``textwrap.fill``
+  (tabs expanded, trailing spaces dropped: ~4,400 calls).
 
-Both results are functions of the source alone, so remembering them changes no
+These results are functions of the source alone, so remembering them changes no
 message and no IR. It saves ~1.4 s of a 5.3 s warm start (HD snake, 10k particles, on
 the slow 2-core machine of bench/README.md).
 
@@ -24,6 +25,8 @@ as the wrapper would, without the split (~0.2 s of that start).
 
 from __future__ import annotations
 
+import functools
+import textwrap
 from collections.abc import Callable
 from textwrap import TextWrapper
 from typing import Any
@@ -46,6 +49,7 @@ def memoise() -> None:
     ast_transformer_utils.TextWrapper = _FittingWrapper
     kernel_impl.getsourcelines = _memoised_by_function(kernel_impl.getsourcelines)
     kernel_impl.getsourcefile = _memoised_by_function(kernel_impl.getsourcefile)
+    kernel_impl.textwrap = _SourceTextwrap
 
 
 def _memoised_pos_info(build: Callable[[Any, Any], str]) -> Callable[[Any, Any], str]:
@@ -97,3 +101,10 @@ class _FittingWrapper(TextWrapper):
             line = text.rstrip(" ")
             return [line] if line else []
         return super().wrap(text)
+
+
+class _SourceTextwrap:
+    """The ``textwrap`` functions Taichi's kernel_impl calls, ``fill`` memoised per line."""
+
+    dedent = staticmethod(textwrap.dedent)
+    fill = staticmethod(functools.lru_cache(maxsize=None)(textwrap.fill))

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 import taichi as ti
+from taichi.lang import kernel_impl
 from taichi.lang.ast import ast_transformer_utils
 from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
 
@@ -84,6 +85,13 @@ def test_fitting_wrapper_wraps_every_line_as_textwrap_does():
     assert shortcut > 0.9 * len(lines)  # the shortcut is what the check exercised
 
 
-def test_memoise_installs_the_fitting_wrapper():
+def test_memoise_installs_the_fitting_wrapper_and_the_memoised_fill():
     backend.init("cpu")
     assert ast_transformer_utils.TextWrapper is frontend._FittingWrapper
+    fill = kernel_impl.textwrap.fill
+    assert fill is frontend._SourceTextwrap.fill
+    for line in ("\tx = 1  ", "    y = 2", "", "  "):
+        assert fill(line, tabsize=4, width=9999) == textwrap.fill(line, tabsize=4, width=9999)
+    hits = fill.cache_info().hits
+    fill("    y = 2", tabsize=4, width=9999)
+    assert fill.cache_info().hits == hits + 1
