@@ -345,8 +345,6 @@ class Grid:
                 for part in range(self.n_parts(ci)):
                     j0, j1, _ = self.row_range(ci, s, part, layer)
                     for j in range(j0, j1):
-                        if j < 0:  # never taken: keeps this rare path scalar (less code)
-                            break
                         rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                         r2 = rij.norm_sqr()
                         if r2 < self.reach2:
@@ -364,11 +362,11 @@ class Grid:
         over the fluid neighbours, whose kind and mass a task may take as known rather
         than gather, False where the task must read them: over the others (walls and
         boundary particles, which only a fluid particle's list holds), and over every
-        neighbour of a particle that walks the cells. The fluid loop has no branch, so
-        LLVM vectorises it (8 neighbours at a time, gathered). The loop over the others
-        (a few entries, mostly none) and the walk of a particle whose list overflowed
-        (rare) stay scalar: vectorised, they only added code for the JIT to compile at
-        every start (the HD snake's force kernel: 22% of its LLVM IR).
+        neighbour of a particle that walks the cells. The fluid loop and the walk of a
+        particle whose list overflowed have no branch, so LLVM vectorises them (8
+        neighbours at a time, gathered). The loop over the others (a few entries,
+        mostly none) stays scalar: vectorised, it ran no faster and only added code for
+        the JIT to compile at every start (the HD snake's force kernel: 16% of its IR).
         """
         self._list_loops(i, task, acc, names, False)
 
