@@ -20,7 +20,8 @@ the slow 2-core machine of bench/README.md).
 The headers that are built (the ~5,700 distinct nodes) wrap each source and caret
 line to 80 columns with ``textwrap.TextWrapper``, which splits it into words with a
 regular expression even when it fits; :class:`_FittingWrapper` returns such a line
-as the wrapper would, without the split (~0.2 s of that start).
+as the wrapper would, without the split (with the memoised ``fill``, ~0.1 s of
+that start).
 """
 
 from __future__ import annotations

@@ -362,11 +362,12 @@ class Grid:
         over the fluid neighbours, whose kind and mass a task may take as known rather
         than gather, False where the task must read them: over the others (walls and
         boundary particles, which only a fluid particle's list holds), and over every
-        neighbour of a particle that walks the cells. The fluid loop and the walk of a
-        particle whose list overflowed have no branch, so LLVM vectorises them (8
-        neighbours at a time, gathered). The loop over the others (a few entries,
-        mostly none) stays scalar: vectorised, it ran no faster and only added code for
-        the JIT to compile at every start (the HD snake's force kernel: 16% of its IR).
+        neighbour of a particle that walks the cells. LLVM vectorises the fluid loop
+        (no branch) and the walk of a particle whose list overflowed (its test of r
+        if-converted), 8 neighbours at a time, gathered. The loop over the others (a
+        few entries, mostly none) stays scalar: vectorised, it ran no faster and only
+        added code for the JIT to compile at every start (the HD snake's force
+        kernel: 16% of its IR).
         """
         self._list_loops(i, task, acc, names, False)
 
