@@ -29,7 +29,6 @@ from __future__ import annotations
 import functools
 import textwrap
 from collections.abc import Callable
-from textwrap import TextWrapper
 from typing import Any
 
 _PATCHED_SERIES = (1, 7)  # the Taichi releases whose internals this was written for
@@ -89,7 +88,7 @@ def _memoised_by_function(read: Callable[[Any], Any]) -> Callable[[Any], Any]:
     return cached
 
 
-class _FittingWrapper(TextWrapper):
+class _FittingWrapper(textwrap.TextWrapper):
     """``TextWrapper`` with a shortcut for a line that fits in ``width`` columns.
 
     With the defaults Taichi uses, a fitting line of printable ASCII (no tabs, only
@@ -97,8 +96,12 @@ class _FittingWrapper(TextWrapper):
     no line if it is blank; anything else takes the full algorithm.
     """
 
+    def fits(self, text: str) -> bool:
+        """Whether ``text`` takes the shortcut."""
+        return len(text) <= self.width and text.isascii() and text.isprintable()
+
     def wrap(self, text: str) -> list[str]:
-        if len(text) <= self.width and text.isascii() and text.isprintable():
+        if self.fits(text):
             line = text.rstrip(" ")
             return [line] if line else []
         return super().wrap(text)

@@ -81,7 +81,7 @@ def test_fitting_wrapper_wraps_every_line_as_textwrap_does():
     shortcut = 0
     for line in lines:
         assert fast.wrap(line) == full.wrap(line), repr(line)
-        shortcut += len(line) <= 80 and line.isascii() and line.isprintable()
+        shortcut += fast.fits(line)
     assert shortcut > 0.9 * len(lines)  # the shortcut is what the check exercised
 
 
