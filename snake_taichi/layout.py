@@ -207,26 +207,45 @@ def skin_offsets(ra: float, rb: float, length: float, dx: float, depth: float) -
     return np.concatenate(pts)
 
 
-def akinci_volumes(points: np.ndarray, kernel: str, h: float, chunk: int = 64) -> np.ndarray:
+def akinci_volumes(points: np.ndarray, kernel: str, h: float, block: int = 1 << 21) -> np.ndarray:
     """Boundary-particle volumes V_b = 1 / sum_b' W(x_b - x_b') (Akinci et al. 2012, eq. 4).
 
-    Pairs are found by sorting along x and scanning a band of one support (2h) around
-    each chunk, so memory stays at chunk x band. Short chunks keep the band narrow: for
-    the HD snake's 6,678 boundary particles, 144 ms with 64 points against 564 ms with
-    512.
+    Pairs come from cells one support (2h) wide, sorted by column, then by row: the
+    three cells of a column that can hold a point's partners are one range of the
+    sorted points. W is symmetric, so each pair is evaluated once and added to both
+    points: a point's own column from the point on, and the next column. ``block``
+    bounds the pairs held at once. The HD snake at 1M fluid particles (27,372 points):
+    224 ms, against 847 ms for a band along x around chunks of 64 points.
     """
-    order = np.argsort(points[:, 0], kind="stable")
-    p = points[order]
-    vol = np.empty(len(p))
-    for lo in range(0, len(p), chunk):
-        c = p[lo : lo + chunk]
-        a = np.searchsorted(p[:, 0], c[0, 0] - 2 * h, side="left")
-        b = np.searchsorted(p[:, 0], c[-1, 0] + 2 * h, side="right")
-        f = shape_numpy(kernel, np.linalg.norm(c[:, None, :] - p[None, a:b, :], axis=2) / h)
-        vol[lo : lo + chunk] = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
-    out = np.empty_like(vol)
-    out[order] = vol
-    return out
+    if len(points) == 0:
+        return np.zeros(0)
+    cell = np.floor((points - points.min(axis=0)) / (2.0 * h)).astype(np.int64)
+    rows = int(cell[:, 1].max()) + 3  # a spare row at both ends: no range crosses a column
+    key = cell[:, 0] * rows + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    p, k = points[order], key[order]
+    n = len(p)
+    total = np.full(n, shape_numpy(kernel, np.zeros(1))[0])  # each point's own W(0)
+    for lo, hi in (
+        (np.arange(1, n + 1), np.searchsorted(k, k + 1, "right")),
+        (np.searchsorted(k, k + rows - 1, "left"), np.searchsorted(k, k + rows + 1, "right")),
+    ):
+        cnt = hi - lo
+        ends = np.cumsum(cnt)
+        b0 = 0
+        while b0 < n:
+            done = int(ends[b0 - 1]) if b0 else 0
+            b1 = max(int(np.searchsorted(ends, done + block, "right")), b0 + 1)
+            c = cnt[b0:b1]
+            i = np.repeat(np.arange(b0, b1), c)
+            j = np.arange(len(i)) + np.repeat(lo[b0:b1] - (np.cumsum(c) - c), c)
+            d = p[i] - p[j]
+            w = shape_numpy(kernel, np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) / h)
+            total += np.bincount(i, w, n) + np.bincount(j, w, n)
+            b0 = b1
+    vol = np.empty(n)
+    vol[order] = 1.0 / (sigma(kernel, 2) / h**2 * total)
+    return vol
 
 
 def _link_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

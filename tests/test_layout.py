@@ -11,9 +11,11 @@ from snake_taichi.particles import BODY, FLUID, WALL
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "wendland"])
-def test_banded_akinci_volumes_match_all_pairs(kernel: str) -> None:
-    # The band search along x must find every pair within the support 2h: compare
-    # with the sum over all pairs, with chunks small enough that bands overlap.
+@pytest.mark.parametrize("block", [1 << 21, 500])
+def test_akinci_volumes_match_all_pairs(kernel: str, block: int) -> None:
+    # The cell search must find every pair within the support 2h, once: compare with
+    # the sum over all pairs. 0.2 m / 2h ~ 8 cells a side, so most pairs cross cells;
+    # a block of 500 pairs splits the pairs of each of the two ranges into dozens.
     rng = np.random.default_rng(3)
     h = 0.013
     pts = rng.uniform(0.0, 0.2, size=(700, 2))
@@ -23,7 +25,7 @@ def test_banded_akinci_volumes_match_all_pairs(kernel: str) -> None:
     else:
         f = np.clip(1 - 0.5 * d, 0, None) ** 4 * (1 + 2 * d)
     want = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
-    got = akinci_volumes(pts, kernel, h, chunk=64)
+    got = akinci_volumes(pts, kernel, h, block=block)
     assert np.allclose(got, want, rtol=1e-12)
 
 
