@@ -12,11 +12,13 @@ import argparse
 import json
 import math
 import os
+import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from snake_taichi.config import ConfigError
 
@@ -188,6 +190,43 @@ def render_cost(sim, frames: int = 10) -> float | None:
     return ms
 
 
+def reference_ms(reps: int = 10) -> float:
+    """A fixed single-thread workload, min of ``reps`` runs, ms: numpy f32
+    multiply-adds over 64k values (in L2), 2000 ufunc calls.
+
+    The development machines' speed moves up to 2.5 times from hour to hour (and
+    single runs by 30% from second to second). Timed before and after the cases, the
+    minimum puts tables from different hours or machines side by side: lower is
+    faster.
+    """
+    import numpy as np
+
+    a = np.linspace(0.0, 1.0, 1 << 16, dtype=np.float32)
+    b = np.empty_like(a)
+    best = math.inf
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(1000):
+            np.multiply(a, np.float32(0.999), out=b)
+            np.add(b, np.float32(0.001), out=a)
+        best = min(best, time.perf_counter() - t)
+    return 1e3 * best
+
+
+def machine(before: float, after: float) -> dict[str, Any]:
+    """The CPU, its core count and the reference workload's ms around the run."""
+    cpu = platform.processor() or platform.machine()
+    info = Path("/proc/cpuinfo")
+    if info.exists():
+        names = [
+            ln.split(":", 1)[1].strip()
+            for ln in info.read_text().splitlines()
+            if ln.startswith("model name")
+        ]
+        cpu = names[0] if names else cpu
+    return {"cpu": cpu, "cpus": os.cpu_count(), "reference_ms": [before, after]}
+
+
 def run_child(
     case: str,
     n: int,
@@ -218,7 +257,7 @@ def run_child(
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict], host: dict[str, Any]) -> str:
     head = (
         "| case | N fluid | threads | Mparticle-steps/s | ms/step | rebuild (every) | density "
         "| forces | bodies | other | cold / warm compile s | peak MB | B/particle | render ms |"
@@ -237,6 +276,12 @@ def markdown(rows: list[dict]) -> str:
             f"{r['warm_compile_s']:.1f} | {r['peak_rss_mb']:.0f} | "
             f"{r['bytes_per_particle']:.0f} | {render} |"
         )
+    before, after = host["reference_ms"]
+    lines += [
+        "",
+        f"{host['cpu']}, {host['cpus']} CPUs; reference workload {before:.1f} ms before "
+        f"and {after:.1f} ms after the cases (`bench.reference_ms`; lower is faster)",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -293,6 +338,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bench: {case} at {n} fluid particles: {err.key}: {err.detail}", file=sys.stderr)
             return 2
     rows = []
+    before = reference_ms()
     for case, n in plan:
         blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
         for threads in args.threads:
@@ -318,10 +364,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"warm start {res['warm_compile_s']:.1f} s",
                 flush=True,
             )
-    (out / "bench.json").write_text(json.dumps({"rows": rows, "fields": FIELDS}, indent=1))
-    (out / "bench.md").write_text(markdown(rows))
+    host = machine(before, reference_ms())
+    data = {"rows": rows, "fields": FIELDS, "machine": host}
+    (out / "bench.json").write_text(json.dumps(data, indent=1))
+    (out / "bench.md").write_text(markdown(rows, host))
     plot(rows, out / "scaling.png")
-    print(markdown(rows))
+    print(markdown(rows, host))
     return 0
 
 

@@ -35,7 +35,11 @@ def test_bench_quick(tmp_path) -> None:
         "kick_checks",
     }
     assert row["bytes_per_particle"] > 0 and row["warm_compile_s"] > 0
-    assert (tmp_path / "bench.md").read_text().startswith("| case |")
+    host = data["machine"]
+    assert host["cpus"] >= 1 and host["cpu"]
+    assert len(host["reference_ms"]) == 2 and all(0 < ms < 1e4 for ms in host["reference_ms"])
+    table = (tmp_path / "bench.md").read_text()
+    assert table.startswith("| case |") and "reference workload" in table
     assert (tmp_path / "scaling.png").stat().st_size > 1000
 
 
