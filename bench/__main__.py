@@ -190,23 +190,23 @@ def render_cost(sim, frames: int = 10) -> float | None:
     return ms
 
 
-def reference_ms(reps: int = 10) -> float:
-    """A fixed single-thread workload, min of ``reps`` runs, ms: numpy f32
-    multiply-adds over 64k values (in L2), 2000 ufunc calls.
+def reference_ms(reps: int = 5) -> float:
+    """A fixed single-thread workload, min of ``reps`` runs, ms: 400 numpy f32
+    multiply-adds over 256k values (2 MB with their output, about one core's L2).
 
-    The development machines' speed moves up to 2.5 times from hour to hour (and
-    single runs by 30% from second to second). Timed before and after the cases, the
-    minimum puts tables from different hours or machines side by side: lower is
-    faster.
+    The development machines' speed moves up to 2.5 times from hour to hour. Timed
+    before and after the cases, this puts tables from different hours or machines
+    side by side: lower is faster. A coarse gauge: over two quiet minutes of one
+    slow hour its minimum read 42.8 to 56.5 ms (bench/README.md).
     """
     import numpy as np
 
-    a = np.linspace(0.0, 1.0, 1 << 16, dtype=np.float32)
+    a = np.linspace(0.0, 1.0, 1 << 18, dtype=np.float32)
     b = np.empty_like(a)
     best = math.inf
     for _ in range(reps):
         t = time.perf_counter()
-        for _ in range(1000):
+        for _ in range(200):
             np.multiply(a, np.float32(0.999), out=b)
             np.add(b, np.float32(0.001), out=a)
         best = min(best, time.perf_counter() - t)
