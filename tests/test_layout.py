@@ -6,7 +6,14 @@ from conftest import preset
 
 from snake_taichi.derived import derive
 from snake_taichi.kernels import sigma
-from snake_taichi.layout import akinci_volumes, build_layout, estimate_counts, skin_offsets
+from snake_taichi.layout import (
+    akinci_volumes,
+    build_layout,
+    estimate_counts,
+    lattice,
+    shell_lattice,
+    skin_offsets,
+)
 from snake_taichi.particles import BODY, FLUID, WALL
 
 
@@ -27,6 +34,25 @@ def test_akinci_volumes_match_all_pairs(kernel: str, block: int) -> None:
     want = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
     got = akinci_volumes(pts, kernel, h, block=block)
     assert np.allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "lower, upper, inner_lower, inner_upper",
+    [
+        ((-0.03, -0.03), (0.37, 0.14), (0.0, 0.0), (0.34, 0.14)),  # the dam break's: no top
+        ((-0.03, -0.03), (0.37, 0.17), (0.0, 0.0), (0.34, 0.14)),  # walls all round
+        ((0.0, -0.03), (3.0, 1.23), (0.0, 0.0), (3.0, 1.2)),  # periodic along x
+        ((-0.02, -0.02, -0.02), (0.2, 0.1, 0.12), (0.0, 0.0, 0.0), (0.18, 0.1, 0.1)),  # 3D
+        ((0.0, 0.0), (0.1, 0.1), (-1.0, -1.0), (1.0, 1.0)),  # no shell at all
+    ],
+)
+def test_shell_lattice_is_the_lattice_outside_the_box(lower, upper, inner_lower, inner_upper):
+    # the same points in the same order as filtering the whole lattice
+    dx = 0.01
+    every = lattice(lower, upper, dx)
+    inside = np.all((every > inner_lower) & (every < inner_upper), axis=1)
+    got = shell_lattice(lower, upper, inner_lower, inner_upper, dx)
+    assert got.shape == every[~inside].shape and np.array_equal(got, every[~inside])
 
 
 def test_skin_fills_the_crevices_only() -> None:
