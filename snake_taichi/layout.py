@@ -249,9 +249,10 @@ def akinci_volumes(points: np.ndarray, kernel: str, h: float, block: int = 1 << 
     Pairs come from cells one support (2h) wide, sorted by column, then by row: the
     three cells of a column that can hold a point's partners are one range of the
     sorted points. W is symmetric, so each pair is evaluated once and added to both
-    points: a point's own column from the point on, and the next column. ``block``
-    bounds the pairs held at once. The HD snake at 1M fluid particles (27,372 points):
-    224 ms, against 847 ms for a band along x around chunks of 64 points.
+    points: a point meets the points after it in its own cell and the cell above,
+    and the three cells of the next column. ``block`` bounds the pairs held at once.
+    The HD snake at 1M fluid particles (27,372 points): 224 ms, against 847 ms for a
+    band along x around chunks of 64 points.
     """
     if len(points) == 0:
         return np.zeros(0)
