@@ -46,7 +46,9 @@ def test_akinci_volumes_match_all_pairs(kernel: str, block: int) -> None:
         ((0.0, 0.0), (0.1, 0.1), (-1.0, -1.0), (1.0, 1.0)),  # no shell at all
     ],
 )
-def test_shell_lattice_is_the_lattice_outside_the_box(lower, upper, inner_lower, inner_upper):
+def test_shell_lattice_is_the_lattice_outside_the_box(
+    lower: tuple, upper: tuple, inner_lower: tuple, inner_upper: tuple
+) -> None:
     # the same points in the same order as filtering the whole lattice
     dx = 0.01
     every = lattice(lower, upper, dx)
