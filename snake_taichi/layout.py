@@ -99,8 +99,10 @@ def _shell(axes: list[np.ndarray], inside: list[np.ndarray]) -> np.ndarray:
     axis 0 slowest: each run of axis-0 rows takes the whole lattice of the other
     axes where its rows are outside, and their shell where inside."""
     first = axes[0]
-    if len(axes) == 1 or len(first) == 0:
-        return first[~inside[0]][:, None] if len(axes) == 1 else np.zeros((0, len(axes)))
+    if len(first) == 0:
+        return np.zeros((0, len(axes)))
+    if len(axes) == 1:
+        return first[~inside[0]][:, None]
     full, shell = _mesh(axes[1:]), _shell(axes[1:], inside[1:])
     edges = np.flatnonzero(np.diff(inside[0].astype(np.int8))) + 1
     blocks = []
@@ -275,7 +277,7 @@ def akinci_volumes(points: np.ndarray, kernel: str, h: float, block: int = 1 << 
             b1 = max(int(np.searchsorted(ends, done + block, "right")), b0 + 1)
             c = cnt[b0:b1]
             i = np.repeat(np.arange(b0, b1), c)
-            j = np.arange(len(i)) + np.repeat(lo[b0:b1] - (np.cumsum(c) - c), c)
+            j = np.arange(len(i)) + np.repeat(lo[b0:b1] - (ends[b0:b1] - c - done), c)
             d = p[i] - p[j]
             w = shape_numpy(kernel, np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) / h)
             total += np.bincount(i, w, n) + np.bincount(j, w, n)
