@@ -115,34 +115,46 @@ class FluidModel:
             acc[2 + a] += nb["v"][a] * w
 
     @ti.func
+    def _continuity_visit(self, i):
+        d = 0.0
+        self.grid.for_each_pair_staged(
+            i, self._continuity_task, d, CONTINUITY_FIELDS, HEAVY_LANES, self.ps.drho, 0
+        )
+        # partners may have added to drho[i] already; a plain read and write, since
+        # ``+=`` on a field outside the loop over its own index is an atomic
+        self.ps.drho[i] = self.ps.drho[i] + d
+
+    @ti.func
+    def _sum_visit(self, i):
+        # every pair from both ends: evaluated once, the cheap kernel sum was no faster
+        rho = 0.0
+        self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
+        self.ps.rho[i] = rho
+
+    @ti.func
     def update_density(self, dt):
         """Fluid density and pressure, then the extrapolated wall state.
 
         Summation: rho from the positions. Continuity: rho drifts like a position,
-        rho += dt * drho(x_{n+1}, v_{n+1/2}), from the rates of all particles first.
+        rho += dt * drho(x_{n+1}, v_{n+1/2}), from the rates of all particles first,
+        each fluid pair evaluated once for both ends (:meth:`Grid.sweep`).
         """
         ps = self.ps
         if ti.static(self.continuity):
             for i in range(ps.n):
                 if ps.kind[i] == FLUID:
-                    d = 0.0
-                    self.grid.for_each_neighbour_staged(
-                        i, self._continuity_task, d, CONTINUITY_FIELDS, HEAVY_LANES
-                    )
-                    ps.drho[i] = d
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID:
-                    ps.rho[i] += ps.drho[i] * dt
+                    ps.drho[i] = 0.0
+            self.grid.sweep(self._continuity_visit, True)
+        else:
+            self.grid.sweep(self._sum_visit, False)
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
-                if ti.static(not self.continuity):
-                    rho = 0.0
-                    self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
-                    if ti.static(self.solid_in_density):
-                        solid = self.bodies.kernel_density(i)
-                        self.solid[i] = solid
-                        rho += solid
-                    ps.rho[i] = rho
+                if ti.static(self.continuity):
+                    ps.rho[i] += ps.drho[i] * dt
+                elif ti.static(self.solid_in_density):
+                    solid = self.bodies.kernel_density(i)
+                    self.solid[i] = solid
+                    ps.rho[i] += solid
                 ps.p[i] = self.pressure(ps.rho[i])
                 irho = 1.0 / ps.rho[i]
                 ps.pr[i] = ps.p[i] * irho * irho
@@ -210,7 +222,9 @@ class FluidModel:
     def _force_task(
         self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
-        acc += self.pair_accel(i, j, nb, rij, r, fluid_j)
+        a = self.pair_accel(i, j, nb, rij, r, fluid_j)
+        acc += a
+        return -a  # j's share (fluid j: m_i = m_j, the terms antisymmetric)
 
     @ti.func
     def _continuity_task(
@@ -226,13 +240,17 @@ class FluidModel:
         inv = 1.0 / (rs * s2 * rho_j)  # one division for 1/r, 1/(r^2 + eta^2) and 1/rho_j
         gw = (self.W.dw(r) * inv * s2 * rho_j) * rij
         mj = self.mass_of(j, fluid_j)
-        acc += mj * (ps.v[i] - vj).dot(gw)
+        flux = mj * (ps.v[i] - vj).dot(gw)  # the same at j (fluid j: m_i = m_j)
+        acc += flux
+        share_j = flux
         if ti.static(self.delta > 0.0):
             # diffuse only the departure from hydrostatics (Fourtakas et al. 2019)
             drho = ps.rho[i] - rho_j - self.hydro * rij.dot(self.g_vec())
             psi = 2.0 * drho * rij.dot(gw) * (inv * rs * rho_j)
             share = self.delta * self.h * self.c0 * psi * mj * (inv * rs * s2)
             acc += ti.select(kj == FLUID, share, 0.0)
+            share_j -= share * rho_j / ps.rho[i]  # psi_ji = -psi_ij, divided by rho_i
+        return share_j
 
     @ti.func
     def _reaction_task(
@@ -247,18 +265,25 @@ class FluidModel:
             acc -= self.ps.mass[i] * self.pair_accel(i, b, own, -rbi, r, False)
 
     @ti.func
+    def _force_visit(self, i):
+        a = ti.Vector.zero(ti.f32, self.dim)
+        self.grid.for_each_pair_staged(
+            i, self._force_task, a, FORCE_FIELDS, HEAVY_LANES, self.ps.a, self.dim
+        )
+        self.ps.a[i] = self.ps.a[i] + a
+
+    @ti.func
     def update_forces(self):
-        """Fluid accelerations (and density rates); fluid forces on body particles."""
+        """Fluid accelerations, each fluid pair evaluated once for both ends
+        (:meth:`Grid.sweep`); fluid forces on body particles."""
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
-                acc = self.g_vec()
-                self.grid.for_each_neighbour_staged(
-                    i, self._force_task, acc, FORCE_FIELDS, HEAVY_LANES
-                )
+                a = self.g_vec()
                 if ti.static(self.has_kernel_bodies):
-                    acc += self.bodies.kernel_accel(i)
-                ps.a[i] = acc
+                    a += self.bodies.kernel_accel(i)
+                ps.a[i] = a
+        self.grid.sweep(self._force_visit, True)
         for b in range(ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)

@@ -28,6 +28,15 @@ step measures that displacement (:meth:`Grid.displacement_stage`) and rebuilds o
 when it is exceeded, so the sort, the reorder and the list build run every few
 steps, and the pair loops walk short lists without a data-dependent branch, which
 LLVM vectorises.
+
+On the CPU the continuity and force passes evaluate each fluid pair once
+(:meth:`Grid.sweep`): the particle that owns the pair (the one earlier in the sorted
+order; the later one across the periodic seam of the last axis) adds its share and
+its partner's, so a list is walked for half its entries. A fluid particle's list
+holds the pairs it owns first. The particles go in stripes of two cell slabs along
+the last axis; an owned partner lies in the owner's stripe or the next, so the even
+stripes run together, then the odd ones, without atomics, and the sums come out the
+same whatever the thread count.
 """
 
 import math
@@ -41,6 +50,14 @@ ROW_REACH = 2  # cells along axis 0 on either side of a particle's own (cells ar
 MOVED_BLOCK = 1024  # particles per block of the displacement reduction
 HEAVY_LANES = 8  # a staged pair-force loop runs in multiples of this (one vector iteration)
 LIGHT_LANES = 32  # a staged kernel-sum loop: 8 lanes, interleaved 4 times
+STRIPE_SLABS = 2  # cell slabs (along the last axis) per stripe of a pair sweep
+# Taichi 1.7 runs a CPU range-for as one block of max(512, n / threads) consecutive
+# iterations per thread (make_cpu_multithreaded_range_for): a loop over threads * 512
+# iterations gives each thread its own 512
+CPU_CHUNK = 512
+# staged (CPU) passes evaluate each fluid pair once (Grid.sweep); False: from both ends,
+# the sums the GPU path forms (tests compare the two)
+PAIRS_ONCE = True
 
 
 @ti.data_oriented
@@ -96,6 +113,8 @@ class Grid:
         self.far = float(reach)  # where padded entries sit: r_l, beyond the support, m
         self.n_nbr = ti.field(ti.i32, n)  # fluid neighbours, listed from the front
         self.n_other = ti.field(ti.i32, n)  # the others, from the back (sum > cap: overflow)
+        self.n_own = ti.field(ti.i32, n)  # fluid pairs owned (staged), at the front
+        self.own_cap = self.cap // 2 + 1  # more owned pairs: the particle walks the cells
         self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
@@ -105,6 +124,19 @@ class Grid:
         # the fields a pair task may ask for, by name, and their widths (0: scalar)
         self.source = {name: getattr(particles, name) for name in ("v", "vw", "rho", "pr", "p")}
         self.width = {name: (dim if name in ("v", "vw") else 0) for name in self.source}
+        # pair sweeps (staged): stripes of STRIPE_SLABS cell slabs along the last axis,
+        # even stripes then odd ones; a periodic last axis needs an even count
+        self.n_slabs = self.shape[dim - 1]
+        self.slab_cells = self.n_cells // self.n_slabs
+        stripes = self.n_slabs // STRIPE_SLABS
+        if self.periodic[dim - 1]:
+            stripes = stripes // 2 * 2 if self.n_slabs >= 5 else 1
+        self.n_stripes = max(1, stripes)
+        # across the periodic seam of the last axis the pair's owner is the other end
+        self.seam = self.periodic[dim - 1] and self.n_stripes > 1
+        self.slab = ti.field(ti.i32, n if self.seam else 1)  # cell slab at the rebuild
+        self.threads = max(1, ti.lang.impl.current_cfg().cpu_max_num_threads)
+        self.pairs_once = self.staged and PAIRS_ONCE
 
     @ti.func
     def cell_of(self, x):
@@ -201,18 +233,30 @@ class Grid:
         """Each particle's list: the particles within r_l of it at positions ``x``, in
         stencil order, the fluid from the front of its slots and the others from the
         back (walls and boundary particles list fluid only: their passes need nothing
-        else); ``x_ref`` = ``x``."""
+        else); ``x_ref`` = ``x``. Staged, a fluid particle's fluid entries are then
+        parted: the ``n_own`` pairs it owns (:meth:`owns`) first, each part in
+        stencil order."""
         ps = self.ps
         self.overflowed[None] = 0
+        if ti.static(self.seam):
+            for i in range(ps.n):
+                self.slab[i] = self.cell_of(x[i])[self.dim - 1]
         for i in range(ps.n):
             xi = x[i]
             ci = self.cell_of(xi)
             base = i * self.stride
-            nf, nb = self._collect(x, xi, ci, base, 0), 0
+            nf, nb, own = 0, 0, 0
             if ps.kind[i] == FLUID:
+                if ti.static(self.pairs_once):
+                    own, nf = self._collect_owned_first(x, xi, ci, base, i)
+                else:
+                    nf = self._collect(x, xi, ci, base, 0)
                 nb = self._collect(x, xi, ci, base, 1)
+            else:
+                nf = self._collect(x, xi, ci, base, 0)
             self.n_nbr[i] = nf
             self.n_other[i] = nb
+            self.n_own[i] = own
             self.x_ref[i] = xi
             if nf + nb > self.cap:
                 ti.atomic_add(self.overflowed[None], 1)
@@ -230,13 +274,52 @@ class Grid:
         for s in range(self.n_rows):
             for part in range(self.n_parts(ci)):
                 j0, j1, shift = self.row_range(ci, s, part, layer)
-                for j in range(j0, j1):
-                    rij = xi - x[j] - shift  # x is what the cells were sorted by
-                    slot = ti.min(n, self.cap)
-                    if ti.static(layer == 1):
-                        slot = self.cap - slot
-                    self.nbr[base + slot] = j
-                    n += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
+                n = self._compact(x, xi, base, j0, j1, shift, n, layer)
+        return n
+
+    @ti.func
+    def _collect_owned_first(self, x: ti.template(), xi, ci, base, i):
+        """:meth:`_collect` of fluid particle i's fluid neighbours, the pairs it owns
+        (:meth:`owns`) first; return (owned, all). Each part is a clipped range of each
+        stencil row: j >= i, or j < i in a row across the seam of a periodic last axis.
+        """
+        rows = ti.static(self.n_rows * 3)  # rows times their stretches, at most
+        lo, hi = ti.Vector.zero(ti.i32, rows), ti.Vector.zero(ti.i32, rows)
+        shifts = [ti.Vector.zero(ti.f32, rows) for _ in ti.static(range(self.dim))]
+        nr = 0
+        for s in range(self.n_rows):
+            for part in range(self.n_parts(ci)):
+                j0, j1, shift = self.row_range(ci, s, part, 0)
+                lo[nr], hi[nr] = j0, j1
+                for a in ti.static(range(self.dim)):
+                    shifts[a][nr] = shift[a]
+                nr += 1
+        n, own = 0, 0
+        for side in range(2):  # 0: the owned pairs, 1: the others
+            for r in range(nr):
+                j0, j1 = lo[r], hi[r]
+                shift = ti.Vector([shifts[a][r] for a in ti.static(range(self.dim))])
+                reverse = False
+                if ti.static(self.seam):
+                    reverse = shift[self.dim - 1] != 0.0
+                if (side == 0) != reverse:
+                    j0 = ti.max(j0, i)
+                else:
+                    j1 = ti.min(j1, i)
+                n = self._compact(x, xi, base, j0, j1, shift, n, 0)
+            if side == 0:
+                own = n
+        return own, n
+
+    @ti.func
+    def _compact(self, x: ti.template(), xi, base, j0, j1, shift, n, layer: ti.template()):
+        for j in range(j0, j1):
+            rij = xi - x[j] - shift  # x is what the cells were sorted by
+            slot = ti.min(n, self.cap)
+            if ti.static(layer == 1):
+                slot = self.cap - slot
+            self.nbr[base + slot] = j
+            n += ti.select(rij.norm_sqr() < self.reach2, 1, 0)
         return n
 
     @ti.func
@@ -429,6 +512,144 @@ class Grid:
                 nb = {name: self._get(copy[name], k, self.width[name]) for name in ti.static(names)}
                 task(i, js[k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
             self._other_loop(i, task, acc, names)
+
+    @ti.func
+    def owns(self, i, j) -> ti.i32:
+        """Whether the pair (i, j) of fluid particles is evaluated by i: j >= i in the
+        sorted order (i itself included), reversed across the periodic seam of the
+        last axis. Of i and j != i exactly one owns the pair."""
+        own = j >= i
+        if ti.static(self.seam):
+            if j != i and ti.abs(self.slab[j] - self.slab[i]) > 2:
+                own = not own
+        return own
+
+    @ti.func
+    def stripe_start(self, s) -> ti.i32:
+        """First sorted index of stripe s (s = n_stripes: the end of the fluid)."""
+        slab = ti.select(s >= self.n_stripes, self.n_slabs, s * STRIPE_SLABS)
+        return self.start[slab * self.slab_cells]
+
+    @ti.func
+    def sweep(self, visit: ti.template(), once: ti.template()):
+        """``visit(i)`` for every fluid particle. With ``once`` (static) the visits
+        may add to the fluid partners whose pairs they own
+        (:meth:`for_each_pair_staged`); without, they write their own particle only.
+
+        Each pair once (CPU): the stripes of ``STRIPE_SLABS`` cell slabs along the last
+        axis, the even ones, then the odd ones, each stripe's particles in sorted order
+        by one worker. A particle owns partners in its own stripe and the next only (its
+        list reaches one slab up, a walk one more: it may have moved into the next
+        slab since the rebuild), so no two stripes that run together write the same
+        particle, and every sum is added in the same order whatever the thread count.
+        Workers take every ``threads``-th stripe of a phase (neighbouring stripes hold
+        similar numbers of particles). Otherwise one parallel loop.
+        """
+        if ti.static(self.pairs_once and once):
+            workers = self.threads
+            for phase in ti.static(range(min(2, self.n_stripes))):
+                count = (self.n_stripes - phase + 1) // 2  # stripes in this phase
+                for q in range(workers * CPU_CHUNK):
+                    if q % CPU_CHUNK == 0:  # worker w: every workers-th stripe from its w-th
+                        w = q // CPU_CHUNK
+                        for u in range((count - w + workers - 1) // workers):
+                            s = 2 * (w + u * workers) + phase
+                            for i in range(self.stripe_start(s), self.stripe_start(s + 1)):
+                                visit(i)
+        else:
+            for i in range(self.ps.n):
+                if self.ps.kind[i] == FLUID:
+                    visit(i)
+
+    @ti.func
+    def for_each_pair_staged(
+        self,
+        i,
+        task: ti.template(),
+        acc: ti.template(),
+        names: ti.template(),
+        lanes: ti.template(),
+        target: ti.template(),
+        width: ti.template(),
+    ):
+        """:meth:`for_each_neighbour_staged` evaluating each fluid pair once, for a
+        symmetric sum: the task adds i's share to ``acc`` and returns j's, which goes
+        into ``target[j]`` (``width``: 0 for a scalar, else its components), for the
+        pairs i owns (:meth:`owns`); i's own pair goes into ``acc`` only. Its other
+        neighbours (walls, boundary particles) it sums alone. Call from
+        :meth:`sweep`. Not staged (GPU): every pair from both ends, nothing
+        scattered.
+        """
+        if ti.static(not self.pairs_once):
+            self.for_each_neighbour_staged(i, task, acc, names, lanes)
+        elif self.walks(i) or self.n_own[i] > self.own_cap:
+            self._walk_pairs(i, task, acc, names, target)
+        else:
+            pad = ti.static((self.own_cap + lanes - 1) // lanes * lanes)  # copy slots
+            ps = self.ps
+            xi = ps.x[i]
+            base = i * self.stride
+            js = ti.Vector.zero(ti.i32, pad)
+            xs = [ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(self.dim))]
+            copy = {
+                name: [
+                    ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(max(1, self.width[name])))
+                ]
+                for name in ti.static(names)
+            }
+            out = [ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(max(1, width)))]
+            m = self.n_own[i]
+            for k in range(m):
+                j = self.nbr[base + k]
+                if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
+                    break
+                js[k] = j
+                self._put(xs, k, ps.x[j], self.dim)
+                for name in ti.static(names):
+                    self._put(copy[name], k, self.source[name][j], self.width[name])
+            stop = (m + lanes - 1) // lanes * lanes
+            for k in range(m, stop):
+                js[k] = i
+                for name in ti.static(names):  # finite values, any
+                    self._put(copy[name], k, self.source[name][i], self.width[name])
+            far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
+            for k in range(stop):
+                rij = ti.select(k < m, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
+                nb = {name: self._get(copy[name], k, self.width[name]) for name in ti.static(names)}
+                share = task(i, js[k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+                self._put(out, k, share, width)
+            for k in range(m):
+                j = js[k]
+                if j != i:  # a plain load and store: ``+=`` on a field is atomic
+                    target[j] = target[j] + self._get(out, k, width)
+            self._other_loop(i, task, acc, names)
+
+    @ti.func
+    def _walk_pairs(
+        self,
+        i,
+        task: ti.template(),
+        acc: ti.template(),
+        names: ti.template(),
+        target: ti.template(),
+    ):
+        """:meth:`walk` for :meth:`for_each_pair_staged`: the fluid pairs i owns, j's
+        share into ``target[j]``, and the other neighbours."""
+        ps = self.ps
+        xi = ps.x[i]
+        ci = self.cell_of(xi)
+        for layer in range(2):
+            for s in range(self.n_rows):
+                for part in range(self.n_parts(ci)):
+                    j0, j1, _ = self.row_range(ci, s, part, layer)
+                    for j in range(j0, j1):
+                        rij = self.nearest_image(xi - ps.x[j])
+                        r2 = rij.norm_sqr()
+                        if r2 < self.reach2 and (layer == 1 or self.owns(i, j)):
+                            nb = {name: self.source[name][j] for name in ti.static(names)}
+                            share = task(i, j, nb, rij, ti.sqrt(r2), acc, False)
+                            if layer == 0 and j != i:
+                                target[j] = target[j] + share
 
     @ti.func
     def _put(self, arr: ti.template(), k, value, width: ti.template()):

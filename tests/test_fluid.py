@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import periodic_box, preset, scene_from
 
-from snake_taichi import checkpoint
+from snake_taichi import backend, checkpoint
 from snake_taichi.particles import FLUID
 from snake_taichi.simulation import Simulation
 
@@ -212,3 +212,80 @@ def test_neighbour_lists_give_the_same_flow_as_rebuilding_every_step(name, steps
     dev = np.abs(exact.positions() - listed.positions()).max(axis=1) / exact.der.dx
     assert np.percentile(dev, 99) < 1e-3, np.percentile(dev, 99)
     assert dev.max() < 0.05, dev.max()
+
+
+def pair_sums(scene, once: bool, seed: int = 7) -> dict[str, np.ndarray]:
+    """Density rates, densities and accelerations of ``scene`` from a disturbed state,
+    with the CPU passes evaluating each fluid pair once (``once``) or from both ends."""
+    import snake_taichi.grid as grid
+
+    saved = grid.PAIRS_ONCE
+    grid.PAIRS_ONCE = once
+    try:
+        sim = Simulation(scene)
+    finally:
+        grid.PAIRS_ONCE = saved
+    assert sim.grid.pairs_once == once
+    rng = np.random.default_rng(seed)
+    pid = sim.ps.pid.to_numpy()
+    fluid = sim.kinds() == FLUID
+    x = sim.positions()
+    x[fluid] += rng.uniform(-0.1, 0.1, size=(fluid.sum(), sim.dim)) * sim.der.dx
+    v = np.where(fluid[:, None], rng.normal(0.0, 0.2, size=x.shape), 0.0)
+    sim.ps.x.from_numpy(x[pid].astype(np.float32))
+    sim.ps.v.from_numpy(v[pid].astype(np.float32))
+    sim._refresh(0.0)
+    drho = np.empty(sim.ps.n, dtype=np.float32)
+    drho[sim.ps.pid.to_numpy()] = sim.ps.drho.to_numpy()
+    return {
+        "drho": drho[fluid],
+        "rho": sim.densities()[fluid],
+        "a": sim.accelerations()[fluid],
+        "scale_a": sim.der.c0**2 / sim.der.h,  # a pair's pressure term, m/s^2
+        "scale_drho": sim.der.rho0 * 0.2 / sim.der.h,  # a pair's rate, kg/m^d/s
+        "stripes": sim.grid.n_stripes,
+        "seam": sim.grid.seam,
+    }
+
+
+@pytest.mark.parametrize(
+    ("name", "scene"),
+    [
+        ("dam_break", lambda: preset("dam_break")),
+        ("periodic seam", lambda: periodic_box(n=24, sph__density="continuity", sph__delta=0.1)),
+        ("swimmer", lambda: preset("sea_snake", fluid__spacing=0.04)),
+    ],
+)
+def test_each_fluid_pair_once_gives_the_sums_of_both_ends(name, scene) -> None:
+    # On the CPU each fluid pair is evaluated by one of its particles and added to
+    # both (Grid.sweep). That changes only the order of the f32 sums: against every
+    # particle summing its whole list, the differences are f32 rounding of ~25 terms,
+    # each at most a pair's scale (c0^2/h for a pressure term, rho0 |v|/h for a
+    # density rate): 25 x 1.2e-7 x scale ~ 3e-6 scale; the bound is 1e-5 scale. A pair
+    # missed or taken twice moves a particle's sum by a whole term, 1e-2 to 1 scale.
+    once, both = pair_sums(scene(), True), pair_sums(scene(), False)
+    assert once["stripes"] >= 4  # the stripes run in two phases
+    if name == "periodic seam":
+        assert once["seam"]
+    assert np.array_equal(once["rho"], both["rho"]) or np.allclose(
+        once["rho"], both["rho"], rtol=1e-6
+    )
+    err_a = np.abs(once["a"] - both["a"]).max() / once["scale_a"]
+    assert err_a < 1e-5, err_a
+    err_d = np.abs(once["drho"] - both["drho"]).max() / once["scale_drho"]
+    assert err_d < 1e-5, err_d
+    assert np.abs(both["a"]).max() > 1e-3 * once["scale_a"]  # forces are not trivial
+
+
+def test_threads_give_the_same_bits() -> None:
+    # The stripes of one phase never write the same particle, and each stripe runs its
+    # particles in order: a step is bitwise the same on 1 and on 2 threads.
+    runs = []
+    for threads in (1, 2):
+        sim = Simulation(preset("dam_break"), threads=threads)
+        for _ in range(40):
+            sim.step()
+        runs.append((sim.positions(), sim.velocities(), sim.densities()))
+        backend.reset()
+    for a, b in zip(runs[0], runs[1], strict=True):
+        assert np.array_equal(a, b)

@@ -280,3 +280,60 @@ def test_order_within_cells_is_stable() -> None:
     pid = ps.pid.to_numpy()
     for s, c in zip(grid.start.to_numpy(), grid.count.to_numpy(), strict=True):
         assert np.all(np.diff(pid[s : s + c]) > 0)
+
+
+@ti.kernel
+def _owner_mismatches(grid: ti.template()) -> ti.i32:
+    """List entries where Grid.owns (the walk's rule) disagrees with the list's parts."""
+    bad = 0
+    for i in range(grid.ps.n):
+        base = i * grid.stride
+        for k in range(grid.n_nbr[i]):
+            j = grid.nbr[base + k]
+            if grid.owns(i, j) != (k < grid.n_own[i]):
+                bad += 1
+    return bad
+
+
+@pytest.mark.parametrize(
+    ("upper", "periodic"),
+    [
+        ((1.0, 1.0), (False, False)),
+        ((1.0, 0.8), (True, True)),  # across the seam of the last axis, the other end
+        ((0.6, 0.6, 1.2), (False, False, True)),
+    ],
+)
+def test_each_fluid_pair_has_one_owner_in_its_stripe_or_the_next(upper, periodic) -> None:
+    # Grid.sweep runs the even stripes, then the odd ones, each in one task: it is
+    # race-free only if every pair a particle owns lies in its own stripe or the next
+    # (cyclically), and exact only if every listed pair has exactly one owner.
+    rng = np.random.default_rng(11)
+    dim = len(upper)
+    x = rng.uniform(0, 1, size=(900 if dim == 2 else 1500, dim)) * upper
+    grid, _ = grid_result(x, (0.0,) * dim, upper, 0.07 if dim == 2 else 0.1, periodic, lanes=8)
+    assert grid.pairs_once and grid.n_stripes >= 4
+    assert grid.seam == periodic[-1]
+    assert _owner_mismatches(grid) == 0
+    nbr, nf, own = grid.nbr.to_numpy(), grid.n_nbr.to_numpy(), grid.n_own.to_numpy()
+    start = grid.start.to_numpy()
+    s = np.arange(grid.n_stripes + 1)
+    bounds = start[np.minimum(2 * s, grid.n_slabs) * grid.slab_cells]
+    bounds[-1] = start[grid.n_cells]
+    stripe = np.searchsorted(bounds, np.arange(grid.ps.n), side="right") - 1
+    owners: dict[tuple[int, int], int] = {}
+    listed = set()
+    for i in range(grid.ps.n):
+        row = nbr[i * grid.stride : i * grid.stride + nf[i]]
+        assert i in row[: own[i]]  # i's own pair, owned
+        for k, j in enumerate(row):
+            if j == i:
+                continue
+            listed.add((min(i, j), max(i, j)))
+            if k < own[i]:
+                key = (min(i, j), max(i, j))
+                owners[key] = owners.get(key, 0) + 1
+                assert (stripe[j] - stripe[i]) % grid.n_stripes in (0, 1), (i, j)
+    assert set(owners) == listed
+    assert set(owners.values()) == {1}
+    if grid.seam:
+        assert grid.n_stripes % 2 == 0
