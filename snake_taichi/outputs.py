@@ -10,6 +10,7 @@ import struct
 import time
 import zlib
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -99,28 +100,43 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
+PNG_PIECES = 16  # bands of rows deflated in parallel (zlib releases the GIL)
+_deflaters: list[ThreadPoolExecutor] = []
+
+
 def encode_png(img: np.ndarray) -> bytes:
     """An (H, W, 3) uint8 image as an 8-bit RGB PNG (PNG spec, ISO/IEC 15948).
 
     Every row uses filter type 0 (none) and the stream zlib level 1. Pillow's adaptive
     per-row filters cost 3 to 4 times as long on our frames (flat background, discs
     of a colormap) and the files came out larger: 18 against 69 ms and 85 against 93
-    KB for a 1280 x 720 dam-break frame.
+    KB for a 1280 x 720 dam-break frame. The rows are deflated in ``PNG_PIECES``
+    bands on all cores, each band a raw deflate stream ended by a sync flush (the last
+    by the final block), which concatenate into one zlib stream (as pigz does): the
+    bytes do not depend on the core count.
     """
     h, w, _ = img.shape
     raw = np.zeros((h, 3 * w + 1), dtype=np.uint8)  # each row: filter byte 0, then RGB
     raw[:, 1:] = img.reshape(h, 3 * w)
+    bands = np.array_split(raw, min(PNG_PIECES, h))
+    if not _deflaters:
+        _deflaters.append(ThreadPoolExecutor(os.cpu_count() or 1))
+    body = _deflaters[0].map(_deflate, bands, [k == len(bands) - 1 for k in range(len(bands))])
+    stream = b"\x78\x01" + b"".join(body) + struct.pack(">I", zlib.adler32(raw))
 
     def chunk(tag: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
 
     header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)  # 8 bits, RGB, no interlace
     return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", header)
-        + chunk(b"IDAT", zlib.compress(raw.tobytes(), 1))
-        + chunk(b"IEND", b"")
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", stream) + chunk(b"IEND", b"")
     )
+
+
+def _deflate(band: np.ndarray, last: bool) -> bytes:
+    """One band of rows as raw deflate (level 1), byte-aligned unless ``last``."""
+    c = zlib.compressobj(1, zlib.DEFLATED, -15)
+    return c.compress(band) + c.flush(zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
 
 
 def write_png(path: Path, img: np.ndarray) -> None:

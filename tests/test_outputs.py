@@ -2,6 +2,7 @@
 
 import io
 import json
+import zlib
 
 import imageio.v3 as iio
 import numpy as np
@@ -107,10 +108,17 @@ def test_missing_vulkan_stops_before_simulating(tmp_path, capsys, monkeypatch) -
     assert not out.exists()
 
 
-@pytest.mark.parametrize("shape", [(1, 1), (7, 13), (64, 320)])
+@pytest.mark.parametrize("shape", [(1, 1), (7, 13), (64, 320), (720, 1280)])
 def test_png_frames_decode_to_the_same_pixels(shape) -> None:
     # our encoder (filter 0, zlib 1) read back by an independent decoder (Pillow)
     img = np.random.default_rng(3).integers(0, 256, size=(*shape, 3), dtype=np.uint8)
     img[: shape[0] // 2] = (15, 18, 26)  # a flat band, as the background is
-    back = iio.imread(io.BytesIO(encode_png(img)), extension=".png")
+    png = encode_png(img)
+    back = iio.imread(io.BytesIO(png), extension=".png")
     assert back.dtype == np.uint8 and np.array_equal(back, img)
+    # the bands deflated apart make one zlib stream (zlib checks its Adler-32)
+    start = png.index(b"IDAT") + 4
+    size = int.from_bytes(png[start - 8 : start - 4], "big")
+    raw = np.frombuffer(zlib.decompress(png[start : start + size]), dtype=np.uint8)
+    raw = raw.reshape(shape[0], 3 * shape[1] + 1)
+    assert not raw[:, 0].any() and np.array_equal(raw[:, 1:].reshape(img.shape), img)
