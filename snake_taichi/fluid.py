@@ -115,17 +115,17 @@ class FluidModel:
             acc[2 + a] += nb["v"][a] * w
 
     @ti.func
-    def _continuity_visit(self, i):
+    def _continuity_visit(self, i, part: ti.template()):
         d = 0.0
         self.grid.for_each_pair_staged(
-            i, self._continuity_task, d, CONTINUITY_FIELDS, HEAVY_LANES, self.ps.drho, 0
+            i, self._continuity_task, d, CONTINUITY_FIELDS, HEAVY_LANES, self.ps.drho, 0, part
         )
         # partners may have added to drho[i] already; a plain read and write, since
         # ``+=`` on a field outside the loop over its own index is an atomic
         self.ps.drho[i] = self.ps.drho[i] + d
 
     @ti.func
-    def _sum_visit(self, i):
+    def _sum_visit(self, i, part: ti.template()):
         # every pair from both ends: evaluated once, the cheap kernel sum was no faster
         rho = 0.0
         self.grid.for_each_neighbour_staged(i, self._sum_task, rho, (), LIGHT_LANES)
@@ -265,10 +265,10 @@ class FluidModel:
             acc -= self.ps.mass[i] * self.pair_accel(i, b, own, -rbi, r, False)
 
     @ti.func
-    def _force_visit(self, i):
+    def _force_visit(self, i, part: ti.template()):
         a = ti.Vector.zero(ti.f32, self.dim)
         self.grid.for_each_pair_staged(
-            i, self._force_task, a, FORCE_FIELDS, HEAVY_LANES, self.ps.a, self.dim
+            i, self._force_task, a, FORCE_FIELDS, HEAVY_LANES, self.ps.a, self.dim, part
         )
         self.ps.a[i] = self.ps.a[i] + a
 

@@ -58,6 +58,9 @@ CPU_CHUNK = 512
 # staged (CPU) passes evaluate each fluid pair once (Grid.sweep); False: from both ends,
 # the sums the GPU path forms (tests compare the two)
 PAIRS_ONCE = True
+# what a visit of Grid.sweep sums: the owned fluid pairs of its list, the other kinds
+# of its list, everything by walking the cells, or every pair from both ends
+OWNED, OTHERS, WALKED, WHOLE = range(4)
 
 
 @ti.data_oriented
@@ -532,19 +535,26 @@ class Grid:
 
     @ti.func
     def sweep(self, visit: ti.template(), once: ti.template()):
-        """``visit(i)`` for every fluid particle. With ``once`` (static) the visits
-        may add to the fluid partners whose pairs they own
-        (:meth:`for_each_pair_staged`); without, they write their own particle only.
+        """``visit(i, part)`` for every fluid particle. With ``once`` (static) the
+        visits may add to the fluid partners whose pairs they own
+        (:meth:`for_each_pair_staged`); without, they write their own particle only
+        (``part`` = ``WHOLE``).
 
-        Each pair once (CPU): the stripes of ``STRIPE_SLABS`` cell slabs along the last
-        axis, the even ones, then the odd ones, each stripe's particles in sorted order
-        by one worker. A particle owns partners in its own stripe and the next only (its
-        list reaches one slab up, a walk one more: it may have moved into the next
-        slab since the rebuild), so no two stripes that run together write the same
-        particle, and every sum is added in the same order whatever the thread count.
-        Workers take every ``threads``-th stripe of a phase (neighbouring stripes hold
-        similar numbers of particles). Otherwise one parallel loop.
+        Each pair once (CPU), in three loops:
+        1. ``OWNED``: the stripes of ``STRIPE_SLABS`` cell slabs along the last axis,
+           the even ones, then the odd ones, each stripe's particles in sorted order by
+           one worker. A particle owns partners in its own stripe and the next only
+           (its list reaches one slab up), so no two stripes that run together write
+           the same particle, and every sum is added in the same order whatever the
+           thread count. Workers take every ``threads``-th stripe of a phase
+           (neighbouring stripes hold similar numbers of particles);
+        2. ``OTHERS``: the walls and boundary particles of each list, in parallel;
+        3. ``WALKED``: the particles whose lists overflowed, which walk the cells, in
+           one serial loop (a walker may have moved a slab since the rebuild; a few
+           per thousand particles).
+        The owned pairs' code is compiled once per phase; the other two parts once.
         """
+        ps = self.ps
         if ti.static(self.pairs_once and once):
             workers = self.threads
             for phase in ti.static(range(min(2, self.n_stripes))):
@@ -555,11 +565,25 @@ class Grid:
                         for u in range((count - w + workers - 1) // workers):
                             s = 2 * (w + u * workers) + phase
                             for i in range(self.stripe_start(s), self.stripe_start(s + 1)):
-                                visit(i)
+                                if not self.walks_pairs(i):
+                                    visit(i, OWNED)
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID and not self.walks_pairs(i):
+                    visit(i, OTHERS)
+            ti.loop_config(serialize=True)
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID and self.walks_pairs(i):
+                    visit(i, WALKED)
         else:
-            for i in range(self.ps.n):
-                if self.ps.kind[i] == FLUID:
-                    visit(i)
+            for i in range(ps.n):
+                if ps.kind[i] == FLUID:
+                    visit(i, WHOLE)
+
+    @ti.func
+    def walks_pairs(self, i):
+        """Whether fluid particle i's pairs come from walking the cells: its list
+        overflowed, or it owns more pairs than its copies hold."""
+        return self.walks(i) or self.n_own[i] > self.own_cap
 
     @ti.func
     def for_each_pair_staged(
@@ -571,19 +595,23 @@ class Grid:
         lanes: ti.template(),
         target: ti.template(),
         width: ti.template(),
+        part: ti.template(),
     ):
         """:meth:`for_each_neighbour_staged` evaluating each fluid pair once, for a
         symmetric sum: the task adds i's share to ``acc`` and returns j's, which goes
         into ``target[j]`` (``width``: 0 for a scalar, else its components), for the
         pairs i owns (:meth:`owns`); i's own pair goes into ``acc`` only. Its other
-        neighbours (walls, boundary particles) it sums alone. Call from
-        :meth:`sweep`. Not staged (GPU): every pair from both ends, nothing
-        scattered.
+        neighbours (walls, boundary particles) it sums alone. ``part`` (static, from
+        :meth:`sweep`): ``OWNED`` the owned fluid pairs of the list, ``OTHERS`` the
+        other kinds of the list, ``WALKED`` both by walking the cells, ``WHOLE`` every
+        pair from both ends, nothing scattered (the GPU path).
         """
-        if ti.static(not self.pairs_once):
+        if ti.static(part == WHOLE):
             self.for_each_neighbour_staged(i, task, acc, names, lanes)
-        elif self.walks(i) or self.n_own[i] > self.own_cap:
+        elif ti.static(part == WALKED):
             self._walk_pairs(i, task, acc, names, target)
+        elif ti.static(part == OTHERS):
+            self._other_loop(i, task, acc, names)
         else:
             pad = ti.static((self.own_cap + lanes - 1) // lanes * lanes)  # copy slots
             ps = self.ps
@@ -622,7 +650,6 @@ class Grid:
                 j = js[k]
                 if j != i:  # a plain load and store: ``+=`` on a field is atomic
                     target[j] = target[j] + self._get(out, k, width)
-            self._other_loop(i, task, acc, names)
 
     @ti.func
     def _walk_pairs(
