@@ -236,9 +236,9 @@ class Grid:
         """Each particle's list: the particles within r_l of it at positions ``x``, in
         stencil order, the fluid from the front of its slots and the others from the
         back (walls and boundary particles list fluid only: their passes need nothing
-        else); ``x_ref`` = ``x``. Staged, a fluid particle's fluid entries are then
-        parted: the ``n_own`` pairs it owns (:meth:`owns`) first, each part in
-        stencil order."""
+        else); ``x_ref`` = ``x``. With each pair once (:meth:`sweep`), a fluid
+        particle's fluid entries hold the ``n_own`` pairs it owns (:meth:`owns`)
+        first, each part in stencil order."""
         ps = self.ps
         self.overflowed[None] = 0
         if ti.static(self.seam):
