@@ -13,6 +13,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -128,7 +129,7 @@ def field_bytes(sim) -> int:
 
 
 def stage_breakdown(sim, steps: int) -> dict[str, float]:
-    """ms per call of each stage of the step, each run as its own kernel."""
+    """Median ms per call of each stage of the step, each run as its own kernel."""
     import taichi as ti
 
     b = sim.bodies
@@ -158,11 +159,13 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
     for name, fn in calls.items():
         fn()
         ti.sync()
-        t = time.perf_counter()
+        times = []
         for _ in range(steps):
+            t = time.perf_counter()
             fn()
-        ti.sync()
-        out[name] = 1e3 * (time.perf_counter() - t) / steps
+            ti.sync()
+            times.append(1e3 * (time.perf_counter() - t))
+        out[name] = statistics.median(times)  # the machine's hiccups left out
     return out
 
 
