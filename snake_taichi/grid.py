@@ -496,19 +496,7 @@ class Grid:
                 ]
                 for name in ti.static(names)
             }
-            for k in range(nf):
-                j = self.nbr[base + k]
-                if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
-                    break
-                js[k] = j
-                self._put(xs, k, ps.x[j], self.dim)
-                for name in ti.static(names):
-                    self._put(copy[name], k, self.source[name][j], self.width[name])
-            stop = (nf + lanes - 1) // lanes * lanes
-            for k in range(nf, stop):
-                js[k] = i
-                for name in ti.static(names):  # finite values, any
-                    self._put(copy[name], k, self.source[name][i], self.width[name])
+            stop = self._stage(i, base, nf, lanes, names, js, xs, copy)
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(stop):
                 rij = ti.select(k < nf, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
@@ -627,19 +615,7 @@ class Grid:
             }
             out = [ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(max(1, width)))]
             m = self.n_own[i]
-            for k in range(m):
-                j = self.nbr[base + k]
-                if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
-                    break
-                js[k] = j
-                self._put(xs, k, ps.x[j], self.dim)
-                for name in ti.static(names):
-                    self._put(copy[name], k, self.source[name][j], self.width[name])
-            stop = (m + lanes - 1) // lanes * lanes
-            for k in range(m, stop):
-                js[k] = i
-                for name in ti.static(names):  # finite values, any
-                    self._put(copy[name], k, self.source[name][i], self.width[name])
+            stop = self._stage(i, base, m, lanes, names, js, xs, copy)
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(stop):
                 rij = ti.select(k < m, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
@@ -677,6 +653,37 @@ class Grid:
                             share = task(i, j, nb, rij, ti.sqrt(r2), acc, False)
                             if layer == 0 and j != i:
                                 target[j] = target[j] + share
+
+    @ti.func
+    def _stage(
+        self,
+        i,
+        base,
+        count,
+        lanes: ti.template(),
+        names: ti.template(),
+        js: ti.template(),
+        xs: ti.template(),
+        copy: ti.template(),
+    ):
+        """Copy the ``count`` list entries from ``base`` (j, x and the fields ``names``)
+        into the local arrays ``js``, ``xs``, ``copy``, then pad them to a multiple of
+        ``lanes`` with i's own fields; return the padded count."""
+        ps = self.ps
+        for k in range(count):
+            j = self.nbr[base + k]
+            if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
+                break
+            js[k] = j
+            self._put(xs, k, ps.x[j], self.dim)
+            for name in ti.static(names):
+                self._put(copy[name], k, self.source[name][j], self.width[name])
+        stop = (count + lanes - 1) // lanes * lanes
+        for k in range(count, stop):
+            js[k] = i
+            for name in ti.static(names):  # finite values, any
+                self._put(copy[name], k, self.source[name][i], self.width[name])
+        return stop
 
     @ti.func
     def _put(self, arr: ti.template(), k, value, width: ti.template()):

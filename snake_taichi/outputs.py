@@ -4,6 +4,7 @@ and PNG)."""
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import os
 import struct
@@ -101,7 +102,6 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 PNG_PIECES = 16  # bands of rows deflated in parallel (zlib releases the GIL)
-_deflaters: list[ThreadPoolExecutor] = []
 
 
 def encode_png(img: np.ndarray) -> bytes:
@@ -119,9 +119,7 @@ def encode_png(img: np.ndarray) -> bytes:
     raw = np.zeros((h, 3 * w + 1), dtype=np.uint8)  # each row: filter byte 0, then RGB
     raw[:, 1:] = img.reshape(h, 3 * w)
     bands = np.array_split(raw, min(PNG_PIECES, h))
-    if not _deflaters:
-        _deflaters.append(ThreadPoolExecutor(os.cpu_count() or 1))
-    body = _deflaters[0].map(_deflate, bands, [k == len(bands) - 1 for k in range(len(bands))])
+    body = _deflater().map(_deflate, bands, [k == len(bands) - 1 for k in range(len(bands))])
     stream = b"\x78\x01" + b"".join(body) + struct.pack(">I", zlib.adler32(raw))
 
     def chunk(tag: bytes, data: bytes) -> bytes:
@@ -131,6 +129,12 @@ def encode_png(img: np.ndarray) -> bytes:
     return (
         b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", stream) + chunk(b"IEND", b"")
     )
+
+
+@functools.cache
+def _deflater() -> ThreadPoolExecutor:
+    """The thread pool that deflates PNG bands, one thread per core."""
+    return ThreadPoolExecutor(os.cpu_count() or 1)
 
 
 def _deflate(band: np.ndarray, last: bool) -> bytes:
