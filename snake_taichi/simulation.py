@@ -110,7 +110,8 @@ class Simulation:
         self.lower, self.upper = tuple(scene.domain.lower), tuple(scene.domain.upper)
         self.modes = tuple(getattr(walls, WALL_NAMES[i]) for i in range(2 * self.dim))
         self.escape_tol = float(self.der.dx)
-        self._stats = ti.field(ti.f32, N_STATS)
+        # one vector, so that reading it back is one host access (to_numpy: a kernel launch)
+        self._stats = ti.Vector.field(N_STATS, ti.f32, ())
         self._stretch = ti.field(ti.f32, ())
         self.t = 0.0
         self.steps = 0
@@ -135,8 +136,7 @@ class Simulation:
         block and statistic (per-particle atomics on 7 shared words contend across threads).
         """
         ps = self.ps
-        for k in ti.static(range(N_STATS)):
-            self._stats[k] = 0.0
+        self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
         for blk in range((ps.n + STATS_BLOCK - 1) // STATS_BLOCK):
             vmax, amax, dens, rhomax, bad, out = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
             for i in range(blk * STATS_BLOCK, ti.min((blk + 1) * STATS_BLOCK, ps.n)):
@@ -169,16 +169,16 @@ class Simulation:
                     if not finite:
                         bad += 1.0
                     vmax = ti.max(vmax, v.norm())
-            ti.atomic_max(self._stats[S_VMAX], vmax)
-            ti.atomic_max(self._stats[S_AMAX], amax)
-            ti.atomic_max(self._stats[S_DENS], dens)
-            ti.atomic_max(self._stats[S_RHOMAX], rhomax)
-            ti.atomic_add(self._stats[S_BAD], bad)
-            ti.atomic_add(self._stats[S_OUT], out)
+            ti.atomic_max(self._stats[None][S_VMAX], vmax)
+            ti.atomic_max(self._stats[None][S_AMAX], amax)
+            ti.atomic_max(self._stats[None][S_DENS], dens)
+            ti.atomic_max(self._stats[None][S_RHOMAX], rhomax)
+            ti.atomic_add(self._stats[None][S_BAD], bad)
+            ti.atomic_add(self._stats[None][S_OUT], out)
         if ti.static(self.bodies.active):
             self._stretch[None] = 0.0
             self.bodies.max_stretch(self._stretch)
-            self._stats[S_STRETCH] = self._stretch[None]
+            self._stats[None][S_STRETCH] = self._stretch[None]
 
     # The step is three kernels rather than one fused kernel (four on the steps that
     # rebuild the neighbour lists): the forces kernel is shared with _refresh, so
@@ -272,8 +272,7 @@ class Simulation:
 
     # ------------------------------------------------------------ checks
     def _read_stats(self) -> StepStats:
-        s = self._stats.to_numpy()
-        return stats_from(s)
+        return stats_from(self._stats[None].to_list())
 
     def check(self) -> None:
         """Raise :class:`SimulationError` if the last step went unstable."""
