@@ -468,9 +468,10 @@ class Grid:
     ):
         """:meth:`for_each_neighbour` for a pass whose gathers dominate.
 
-        Staged (CPU): a scalar loop first copies the fluid neighbours' j, x and fields
+        Staged (CPU): a scalar loop first copies the fluid neighbours' x and fields
         ``names``, in list order, into arrays local to i's iteration (on the thread's
-        stack), then the task loop reads them there with contiguous vector loads. On
+        stack), then the task loop reads them there with contiguous vector loads, and
+        j from the list itself (past the list, in the padding: a stale entry). On
         the 2-core development machine a vector loop gathering 4 fields took 17 cycles
         per entry, a scalar one 6. The copies are padded to a multiple of ``lanes``
         entries (i's own fields, at r_l: beyond the support), so that the task loop
@@ -487,7 +488,6 @@ class Grid:
             xi = ps.x[i]
             base, nf = i * self.stride, self.n_nbr[i]
             # one local array per component: contiguous vector loads in the task loop
-            js = ti.Vector.zero(ti.i32, self.slots)
             xs = [ti.Vector.zero(ti.f32, self.slots) for _ in ti.static(range(self.dim))]
             copy = {
                 name: [
@@ -496,12 +496,12 @@ class Grid:
                 ]
                 for name in ti.static(names)
             }
-            stop = self._stage(i, base, nf, lanes, names, js, xs, copy)
+            stop = self._stage(i, base, nf, lanes, names, xs, copy)
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(stop):
                 rij = ti.select(k < nf, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
                 nb = {name: self._get(copy[name], k, self.width[name]) for name in ti.static(names)}
-                task(i, js[k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+                task(i, self.nbr[base + k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
             self._other_loop(i, task, acc, names)
 
     @ti.func
@@ -605,7 +605,6 @@ class Grid:
             ps = self.ps
             xi = ps.x[i]
             base = i * self.stride
-            js = ti.Vector.zero(ti.i32, pad)
             xs = [ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(self.dim))]
             copy = {
                 name: [
@@ -615,15 +614,15 @@ class Grid:
             }
             out = [ti.Vector.zero(ti.f32, pad) for _ in ti.static(range(max(1, width)))]
             m = self.n_own[i]
-            stop = self._stage(i, base, m, lanes, names, js, xs, copy)
+            stop = self._stage(i, base, m, lanes, names, xs, copy)
             far = ti.Vector.unit(self.dim, 0, ti.f32) * self.far
             for k in range(stop):
                 rij = ti.select(k < m, self.nearest_image(xi - self._get(xs, k, self.dim)), far)
                 nb = {name: self._get(copy[name], k, self.width[name]) for name in ti.static(names)}
-                share = task(i, js[k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
+                share = task(i, self.nbr[base + k], nb, rij, ti.sqrt(rij.norm_sqr()), acc, True)
                 self._put(out, k, share, width)
             for k in range(m):
-                j = js[k]
+                j = self.nbr[base + k]
                 if j != i:  # a plain load and store: ``+=`` on a field is atomic
                     target[j] = target[j] + self._get(out, k, width)
 
@@ -662,25 +661,22 @@ class Grid:
         count,
         lanes: ti.template(),
         names: ti.template(),
-        js: ti.template(),
         xs: ti.template(),
         copy: ti.template(),
     ):
-        """Copy the ``count`` list entries from ``base`` (j, x and the fields ``names``)
-        into the local arrays ``js``, ``xs``, ``copy``, then pad them to a multiple of
+        """Copy the ``count`` list entries from ``base`` (x and the fields ``names``)
+        into the local arrays ``xs``, ``copy``, then pad them to a multiple of
         ``lanes`` with i's own fields; return the padded count."""
         ps = self.ps
         for k in range(count):
             j = self.nbr[base + k]
             if j < 0:  # never taken: a loop with an exit stays scalar (no gathers)
                 break
-            js[k] = j
             self._put(xs, k, ps.x[j], self.dim)
             for name in ti.static(names):
                 self._put(copy[name], k, self.source[name][j], self.width[name])
         stop = (count + lanes - 1) // lanes * lanes
         for k in range(count, stop):
-            js[k] = i
             for name in ti.static(names):  # finite values, any
                 self._put(copy[name], k, self.source[name][i], self.width[name])
         return stop
