@@ -63,6 +63,11 @@ PAIRS_ONCE = True
 OWNED, OTHERS, WALKED, WHOLE = range(4)
 
 
+def _absent(value) -> bool:
+    """Whether an optional template argument was left out (Taichi scope has no ``is``)."""
+    return value is None
+
+
 @ti.data_oriented
 class Grid:
     """Cells and neighbour lists for kernel support ``support`` on ``[lower, upper]``.
@@ -412,10 +417,19 @@ class Grid:
         return self.n_nbr[i] + self.n_other[i] > self.cap
 
     @ti.func
-    def walk(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
+    def walk(
+        self,
+        i,
+        task: ti.template(),
+        acc: ti.template(),
+        names: ti.template(),
+        target: ti.template() = None,
+    ):
         """Call ``task(i, j, nb, rij, r, acc, False)`` for the j within r_l of i that its
         list would hold, walking the cells (the fluid layer's, and for a fluid particle
-        the other layer's too); ``nb``: j's fields ``names``.
+        the other layer's too); ``nb``: j's fields ``names``. Given a ``target`` (for
+        :meth:`for_each_pair_staged`), only the fluid pairs i owns (:meth:`owns`) and
+        the other layer: the task's return, j's share, goes into ``target[j]``.
 
         ``rij = x_i - x_j`` uses the nearest periodic image. Between rebuilds the cells
         hold the particles where they were at the rebuild; every j within the kernel
@@ -433,9 +447,18 @@ class Grid:
                     for j in range(j0, j1):
                         rij = self.nearest_image(xi - ps.x[j])  # particles may have wrapped
                         r2 = rij.norm_sqr()
-                        if r2 < self.reach2:
+                        keep = r2 < self.reach2
+                        if ti.static(not _absent(target)):
+                            if layer == 0 and not self.owns(i, j):
+                                keep = False
+                        if keep:
                             nb = {name: self.source[name][j] for name in ti.static(names)}
-                            task(i, j, nb, rij, ti.sqrt(r2), acc, False)
+                            if ti.static(_absent(target)):
+                                task(i, j, nb, rij, ti.sqrt(r2), acc, False)
+                            else:
+                                share = task(i, j, nb, rij, ti.sqrt(r2), acc, False)
+                                if layer == 0 and j != i:
+                                    target[j] = target[j] + share
 
     @ti.func
     def for_each_neighbour(self, i, task: ti.template(), acc: ti.template(), names: ti.template()):
@@ -597,7 +620,7 @@ class Grid:
         if ti.static(part == WHOLE):
             self.for_each_neighbour_staged(i, task, acc, names, lanes)
         elif ti.static(part == WALKED):
-            self._walk_pairs(i, task, acc, names, target)
+            self.walk(i, task, acc, names, target)
         elif ti.static(part == OTHERS):
             self._other_loop(i, task, acc, names)
         else:
@@ -625,33 +648,6 @@ class Grid:
                 j = self.nbr[base + k]
                 if j != i:  # a plain load and store: ``+=`` on a field is atomic
                     target[j] = target[j] + self._get(out, k, width)
-
-    @ti.func
-    def _walk_pairs(
-        self,
-        i,
-        task: ti.template(),
-        acc: ti.template(),
-        names: ti.template(),
-        target: ti.template(),
-    ):
-        """:meth:`walk` for :meth:`for_each_pair_staged`: the fluid pairs i owns, j's
-        share into ``target[j]``, and the other neighbours."""
-        ps = self.ps
-        xi = ps.x[i]
-        ci = self.cell_of(xi)
-        for layer in range(2):
-            for s in range(self.n_rows):
-                for part in range(self.n_parts(ci)):
-                    j0, j1, _ = self.row_range(ci, s, part, layer)
-                    for j in range(j0, j1):
-                        rij = self.nearest_image(xi - ps.x[j])
-                        r2 = rij.norm_sqr()
-                        if r2 < self.reach2 and (layer == 1 or self.owns(i, j)):
-                            nb = {name: self.source[name][j] for name in ti.static(names)}
-                            share = task(i, j, nb, rij, ti.sqrt(r2), acc, False)
-                            if layer == 0 and j != i:
-                                target[j] = target[j] + share
 
     @ti.func
     def _stage(

@@ -267,9 +267,7 @@ def test_each_fluid_pair_once_gives_the_sums_of_both_ends(name, scene) -> None:
     assert once["stripes"] >= 4  # the stripes run in two phases
     if name == "periodic seam":
         assert once["seam"]
-    assert np.array_equal(once["rho"], both["rho"]) or np.allclose(
-        once["rho"], both["rho"], rtol=1e-6
-    )
+    assert np.allclose(once["rho"], both["rho"], rtol=1e-6)
     err_a = np.abs(once["a"] - both["a"]).max() / once["scale_a"]
     assert err_a < 1e-5, err_a
     err_d = np.abs(once["drho"] - both["drho"]).max() / once["scale_drho"]
