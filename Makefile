@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 SCENE ?= scenes/sea_snake_hd.toml
 ARGS ?=
 
-.PHONY: setup run test lint bench clean-cache
+.PHONY: setup run test validate lint bench clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,10 @@ run: setup
 	$(BIN)/snake-taichi run $(SCENE) $(ARGS)
 
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
+
+validate: setup
+	$(BIN)/python validation/run_all.py $(ARGS)
 
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

@@ -66,8 +66,8 @@ def child(
 
     import taichi as ti
 
-    from snake_taichi import backend
-    from snake_taichi.simulation import Simulation
+    from snake_taichi.physics import backend
+    from snake_taichi.physics.model import Simulation
 
     t0 = time.perf_counter()
     scene = scene_for(case, n)
@@ -173,7 +173,8 @@ def render_cost(sim, frames: int = 10) -> float | None:
     """ms per 1280x720 frame (draw, readback, composite, PNG, H.264)."""
     import dataclasses
 
-    from snake_taichi.render import FrameWriter, vulkan_available
+    from snake_taichi.render.video import FrameWriter
+    from snake_taichi.render.vulkan import vulkan_available
 
     if not vulkan_available():
         return None
@@ -183,10 +184,9 @@ def render_cost(sim, frames: int = 10) -> float | None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         fw = FrameWriter(sim, Path(tmp))
-        fw.maybe_render()  # compiles the paint kernels; ms_per_frame leaves it out
+        fw.write_frame()  # compiles the paint kernels; ms_per_frame leaves it out
         for _ in range(frames):
-            fw.next_t = 0.0
-            fw.maybe_render()
+            fw.write_frame()
         fw.close()
         ms = fw.ms_per_frame()
     sim.scene = scene

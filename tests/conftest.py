@@ -5,11 +5,12 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from snake_taichi import backend
 from snake_taichi.config import apply_override, read_toml, scene_from_dict
-from snake_taichi.schema import Scene
+from snake_taichi.config.schema import Scene
+from snake_taichi.physics import backend
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
@@ -57,9 +58,17 @@ def vulkan():
     """Skip render tests without Vulkan locally; in CI (CI=true) a missing driver fails."""
     import os
 
-    from snake_taichi.render import vulkan_available
+    from snake_taichi.render.vulkan import vulkan_available
 
     if not vulkan_available():
         if os.environ.get("CI", "").lower() == "true":
             pytest.fail("CI=true but no Vulkan driver: render tests must not be skipped")
         pytest.skip("no Vulkan driver (install mesa-vulkan-drivers)")
+
+
+def assert_same_particles(sim, kind0: np.ndarray, mass0: np.ndarray) -> None:
+    """Each particle once, with its own kind and mass: a reorder that duplicated one
+    particle and dropped another fails here (a sum of equal masses would not)."""
+    pid = sim.get_state()["ps_pid"]
+    assert np.array_equal(np.sort(pid), np.arange(len(kind0)))
+    assert np.array_equal(sim.kinds(), kind0) and np.array_equal(sim.masses(), mass0)

@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 from bench.__main__ import FIELDS
@@ -25,7 +26,9 @@ def test_bench_quick(tmp_path) -> None:
     row = data["rows"][0]
     for key in FIELDS:
         assert key in row, key
-    assert row["particle_steps_per_s"] > 0 and row["ms_per_step"] > 0
+    # --quick: the spacing rescaled so that the column holds ~2000 fluid particles
+    assert row["n_fluid"] == pytest.approx(2000, rel=0.1)
+    assert row["ms_per_step"] > 0 and row["particle_steps_per_s"] > 0  # speed: not asserted
     assert set(row["stages_ms"]) == {
         "kick_drift",
         "neighbour_grid",
@@ -34,7 +37,9 @@ def test_bench_quick(tmp_path) -> None:
         "bodies",
         "kick_checks",
     }
-    assert row["bytes_per_particle"] > 0 and row["warm_compile_s"] > 0
+    # the particle fields alone take ~100 B (particles.py), the lists ~4 B per slot
+    assert 100 < row["bytes_per_particle"] < 1000
+    assert 0 < row["warm_compile_s"] < row["cold_compile_s"]  # the offline cache hit
     host = data["machine"]
     assert host["cpus"] >= 1 and host["cpu"]
     assert len(host["reference_ms"]) == 2 and all(0 < ms < 1e4 for ms in host["reference_ms"])

@@ -1,0 +1,1 @@
+"""What users start: the ``snake-taichi`` command line and the live window."""

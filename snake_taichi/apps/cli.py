@@ -1,0 +1,280 @@
+"""Command line: ``snake-taichi run|resume|check|scenes|validate``.
+
+User mistakes print one line and exit with status 2; numerical failures exit 3;
+SIGINT/SIGTERM exit 130/143 after closing every file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from ..config import load_scene, resolve_scene
+from ..config.presets import preset_paths
+from ..config.schema import Scene
+from ..errors import ConfigError
+from ..physics.backend import ARCHES
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"snake-taichi: error: {message} (see --help)", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (MemAvailable)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 1 << 62
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The --set assignments, with --duration as run.duration."""
+    overrides = list(args.set or [])
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"run.duration={args.duration!r}")
+    return overrides
+
+
+def _scene_from_args(args: argparse.Namespace) -> tuple[Scene, Path]:
+    path = resolve_scene(args.scene)
+    return load_scene(path, _overrides(args)), path
+
+
+def preflight(scene: Scene, source: Path) -> None:
+    """Checks made before any field is allocated: memory, and the particle budget."""
+    from ..setup.layout import estimate_counts, memory_estimate
+
+    need = memory_estimate(scene)
+    have = available_memory()
+    if need > have:
+        n = sum(estimate_counts(scene).values())
+        raise ConfigError(
+            str(source),
+            "fluid.spacing",
+            f"got {scene.fluid.spacing} m: about "
+            f"{n:.3g} particles need {need / 2**30:.1f} GiB but "
+            f"{have / 2**30:.1f} GiB is available; allowed: a coarser spacing",
+        )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ..run.writers import check_writable, new_run_dir
+
+    scene, path = _scene_from_args(args)
+    preflight(scene, path)
+    render = not args.no_render and scene.render.enabled
+    if args.show:  # a live window writes no run folder
+        from ..render.vulkan import check_vulkan
+        from .interactive import check_display, run_interactive
+
+        check_display()
+        check_vulkan()
+        return run_interactive(scene, args.arch)
+    if render:
+        from ..render.vulkan import check_vulkan
+
+        check_vulkan()
+    check_writable(args.out)
+    run_dir = new_run_dir(scene.scene.name, args.out)
+    return _execute(scene, run_dir, args, render, str(path), resume=False)
+
+
+def _execute(
+    scene: Scene, run_dir: Path, args: argparse.Namespace, render: bool, source: str, resume: bool
+) -> int:
+    from ..run.runner import Runner, RunOptions
+
+    opts = RunOptions(
+        arch=args.arch,
+        threads=args.threads,
+        render=render,
+        snapshots=args.snapshots,
+        export_ply=args.export_ply,
+        source=source,
+    )
+    try:
+        runner = Runner(scene, run_dir, opts, resume=resume)
+    except BaseException:
+        if not resume:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+    code = runner.run()
+    print(f"snake-taichi: {scene.scene.name}: {run_dir}")
+    return code
+
+
+def cmd_resume(args: argparse.Namespace) -> int:
+    from ..run.checkpoint import FILENAME
+
+    run_dir = Path(args.run_dir)
+    config = run_dir / "config.toml"
+    if not (run_dir / FILENAME).exists() or not config.exists():
+        raise ConfigError(
+            str(run_dir),
+            "(run)",
+            f"no {FILENAME} and config.toml here; allowed: "
+            "a run folder written by 'snake-taichi run'",
+        )
+    scene = load_scene(config, _overrides(args))
+    render = not args.no_render and scene.render.enabled
+    if render:
+        from ..render.vulkan import check_vulkan
+
+        check_vulkan()
+    return _execute(scene, run_dir, args, render, str(config), resume=True)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from ..config.derived import derive, run_time_estimate
+    from ..setup.layout import estimate_counts, memory_estimate
+
+    scene, path = _scene_from_args(args)
+    preflight(scene, path)
+    der = derive(scene)
+    counts = estimate_counts(scene)
+    n = sum(counts.values())
+    est = run_time_estimate(scene, n)
+    rows = [
+        ("scene", f"{scene.scene.name} ({path})"),
+        ("dimension", f"{scene.dim}D"),
+        (
+            "particles",
+            f"{n} (fluid {counts['fluid']}, wall {counts['wall']}, "
+            f"metaball boundary {counts['body']})",
+        ),
+        ("bodies", f"{len(scene.bodies)} chain(s), {sum(b.count for b in scene.bodies)} metaballs"),
+        ("spacing dx", f"{der.dx:g} m"),
+        ("smoothing h", f"{der.h:g} m (support {der.support:g} m)"),
+        ("sound speed c0", f"{der.c0:g} m/s (P0 = {der.p0:.4g} Pa)"),
+        ("viscosity", f"nu = {der.nu:g} m^2/s, artificial {der.nu_art:.3g} m^2/s"),
+        (
+            "time step",
+            f"{est['dt']:.3g} s ({'fixed' if scene.time.dt > 0 else 'adaptive, at rest'})",
+        ),
+        ("steps", f"about {est['steps']} for {scene.run.duration:g} s"),
+        ("memory", f"about {memory_estimate(scene) / 2**20:.1f} MiB"),
+        ("wall time", f"about {est['wall_s']:.0f} s at 2e6 particle-steps/s (2 CPU cores)"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+    return 0
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    for path in preset_paths():
+        try:
+            with path.open("rb") as fh:
+                desc = tomllib.load(fh).get("scene", {}).get("description", "")
+        except (OSError, tomllib.TOMLDecodeError):
+            desc = "(unreadable)"
+        print(f"{path.stem:<20} {desc}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from ..run.convergence import run_convergence
+
+    try:
+        resolutions = [int(v) for v in args.resolutions.split(",")]
+    except ValueError:
+        resolutions = []
+    if not resolutions or min(resolutions) < 2:
+        raise ConfigError(
+            "--resolutions",
+            args.resolutions,
+            "allowed: whole numbers >= 2, comma separated (particles across the column)",
+        )
+    return run_convergence(resolutions, args.out, args.arch, args.threads, args.duration)
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scene key, e.g. --set fluid.spacing=0.05 (repeatable)",
+    )
+    p.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds")
+
+
+def _add_exec(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--arch", default="cpu", choices=ARCHES, help="Taichi backend")
+    p.add_argument("--threads", type=int, default=0, help="CPU threads (0: all)")
+    p.add_argument("--no-render", action="store_true", help="skip frames and video")
+    p.add_argument(
+        "--snapshots",
+        type=int,
+        default=0,
+        metavar="K",
+        help="write particle state (.npz) every K steps and at the end",
+    )
+    p.add_argument(
+        "--export-ply",
+        type=int,
+        default=0,
+        metavar="K",
+        help="write particles as PLY (ParaView) every K steps",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="snake-taichi", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("run", help="run a scene headless into a fresh run folder")
+    p.add_argument("scene", help="scene file or preset name")
+    _add_common(p)
+    _add_exec(p)
+    p.add_argument("--out", help="run folder (must be new or empty)")
+    p.add_argument("--show", action="store_true", help="open a live window instead")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("resume", help="continue a run from its last checkpoint")
+    p.add_argument("run_dir")
+    _add_common(p)
+    _add_exec(p)
+    p.set_defaults(func=cmd_resume)
+    p = sub.add_parser("check", help="validate a scene and print derived quantities")
+    p.add_argument("scene")
+    _add_common(p)
+    p.set_defaults(func=cmd_check)
+    p = sub.add_parser("scenes", help="list the presets")
+    p.set_defaults(func=cmd_scenes)
+    p = sub.add_parser("validate", help="dam-break convergence against Martin & Moyce (1952)")
+    p.add_argument("--out", help="folder for the convergence results")
+    p.add_argument("--arch", default="cpu", choices=ARCHES)
+    p.add_argument("--threads", type=int, default=0)
+    p.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds")
+    p.add_argument(
+        "--resolutions",
+        default="10,20,40",
+        help="particles across the column width a, comma separated",
+    )
+    p.set_defaults(func=cmd_validate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``snake-taichi`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as err:
+        print(f"snake-taichi: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

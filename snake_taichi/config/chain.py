@@ -1,0 +1,73 @@
+"""A metaball chain's rest geometry and gait envelope, from its ``[[bodies]]`` keys.
+
+Pure arithmetic of the scene (numpy, no Taichi): the checks use it to keep bodies
+inside the domain, the layout to place them, and the solver to load the gait.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .schema import Body
+
+
+def body_radii(body: Body) -> tuple[float, ...]:
+    """Radius of each metaball: the given list, or one radius tapered linearly to the tail."""
+    if len(body.radius) == body.count:
+        return body.radius
+    r0, n = body.radius[0], body.count
+    return tuple(r0 * (1.0 + (body.taper - 1.0) * i / max(n - 1, 1)) for i in range(n))
+
+
+def gait_envelope(body: Body) -> np.ndarray:
+    """A_i / A per metaball, head first: r + (1 - r) i / (n - 1), r = gait.head_amplitude.
+
+    r = 1 is the paper's uniform amplitude; r < 1 grows the wave towards the tail, as
+    in anguilliform swimmers (small head motion, largest at the tail).
+    """
+    r = body.gait.head_amplitude
+    return r + (1.0 - r) * np.arange(body.count) / max(body.count - 1, 1)
+
+
+def gait_amplitudes(body: Body) -> np.ndarray:
+    """A_i per metaball, head first, m."""
+    return body.gait.amplitude * gait_envelope(body)
+
+
+def unit_direction(body: Body) -> np.ndarray:
+    """The body's unit head direction (float64)."""
+    t = np.asarray(body.direction, dtype=np.float64)
+    return t / np.linalg.norm(t)
+
+
+def chain_centres(body: Body) -> np.ndarray:
+    """Initial metaball centres, head first.
+
+    On the rest line behind the head; with ``gait.start = "velocity"`` each metaball
+    starts on the wave, displaced by A_i sin(theta_i) along the normal, so that it
+    oscillates about the rest line. Links keep their rest length L0 either way.
+    """
+    t = unit_direction(body)
+    n = np.array([-t[1], t[0]])
+    g = body.gait
+    lateral = np.zeros(body.count)
+    if g.start == "velocity":
+        lateral = gait_amplitudes(body) * np.sin(-np.arange(body.count) * g.phase_lag)
+    along = np.zeros(body.count)
+    for i in range(1, body.count):
+        dy = lateral[i] - lateral[i - 1]
+        along[i] = along[i - 1] - math.sqrt(max(body.spacing**2 - dy * dy, 0.0))
+    return np.asarray(body.head)[None, :] + along[:, None] * t + lateral[:, None] * n
+
+
+def rest_length(centres: np.ndarray, radii: np.ndarray) -> float:
+    """Body length L of a chain, head rim to tail rim, m."""
+    ends = np.linalg.norm(centres[0] - centres[-1])
+    return float(ends + radii[0] + radii[-1])
+
+
+def body_length(body: Body) -> float:
+    """Body length L of the chain that ``body`` starts as, m."""
+    return rest_length(chain_centres(body), np.asarray(body_radii(body)))

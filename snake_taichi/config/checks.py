@@ -1,0 +1,228 @@
+"""Checks that involve several keys: dimensions, walls, bodies inside the domain, gaits."""
+
+from __future__ import annotations
+
+import math
+import typing
+
+from ..errors import ConfigError
+from .chain import body_length, body_radii, chain_centres
+from .derived import PERIODIC_RADII, SUPPORT, list_radius
+from .schema import WALL_NAMES, Body, Scene
+from .values import show
+
+
+def _fail(source: str, key: str, message: str) -> typing.NoReturn:
+    raise ConfigError(source, key, message)
+
+
+def check_scene(scene: Scene, source: str) -> None:
+    """Checks that involve several keys: dimensions, walls, bodies inside the domain."""
+    _check_domain(scene, source)
+    _check_fluid(scene, source)
+    _check_render(scene, source)
+    for i, body in enumerate(scene.bodies):
+        _check_body(scene, body, f"bodies.{i}", source)
+    if scene.domain.sponge.length > 0:
+        _check_sponge(scene, source)
+
+
+def _check_domain(scene: Scene, source: str) -> None:
+    """The box, gravity's dimension, periodic faces in pairs and long enough."""
+    dom, dim = scene.domain, scene.dim
+    if len(dom.upper) != dim:
+        _fail(source, "domain.upper", f"got {len(dom.upper)} numbers; allowed: {dim} like lower")
+    for ax in range(dim):
+        if dom.upper[ax] <= dom.lower[ax]:
+            _fail(source, f"domain.upper.{ax}", f"got {dom.upper[ax]}; allowed: > lower")
+    if len(scene.sph.gravity) != dim:
+        n = len(scene.sph.gravity)
+        _fail(source, "sph.gravity", f"got {n} numbers; allowed: {dim} (the domain's dimension)")
+    for ax in range(dim):
+        lo, hi = getattr(dom.walls, WALL_NAMES[2 * ax]), getattr(dom.walls, WALL_NAMES[2 * ax + 1])
+        if (lo == "periodic") != (hi == "periodic"):
+            key = f"domain.walls.{WALL_NAMES[2 * ax + 1]}"
+            _fail(
+                source,
+                key,
+                f"got {show(hi)} with {WALL_NAMES[2 * ax]} = {show(lo)}; "
+                "allowed: periodic on both faces of an axis or on neither",
+            )
+    dx = scene.fluid.spacing
+    for ax in range(dim):
+        if dom.upper[ax] - dom.lower[ax] < 2 * dx:
+            _fail(source, "fluid.spacing", f"got {dx}; allowed: at most half the domain's extent")
+    reach = list_radius(SUPPORT * scene.sph.h_factor * dx, scene.sph.neighbour_skin)
+    for ax in range(dim):
+        extent = dom.upper[ax] - dom.lower[ax]
+        if getattr(dom.walls, WALL_NAMES[2 * ax]) == "periodic" and extent < PERIODIC_RADII * reach:
+            _fail(
+                source,
+                f"domain.upper.{ax}",
+                f"got a periodic extent of {extent:g} m; allowed: at least 3 neighbour-list "
+                f"radii, 3 (1 + sph.neighbour_skin) 2 sph.h_factor fluid.spacing = "
+                f"{PERIODIC_RADII * reach:.4g} m",
+            )
+
+
+def _check_fluid(scene: Scene, source: str) -> None:
+    """Fluid blocks inside the domain, with the domain's dimension."""
+    dom, dim = scene.domain, scene.dim
+    for i, block in enumerate(scene.fluid.blocks):
+        key = f"fluid.blocks.{i}"
+        if len(block.lower) != dim or len(block.upper) != dim:
+            _fail(source, key, f"allowed: {dim} numbers in lower and upper")
+        for ax in range(dim):
+            if not dom.lower[ax] <= block.lower[ax] < block.upper[ax] <= dom.upper[ax]:
+                _fail(
+                    source, f"{key}.upper", "allowed: domain.lower <= lower < upper <= domain.upper"
+                )
+    if scene.fluid.enabled and not scene.fluid.fill_domain and not scene.fluid.blocks:
+        _fail(source, "fluid.blocks", "got none with fill_domain = false; allowed: one or more")
+
+
+def _check_render(scene: Scene, source: str) -> None:
+    """Frame sizes that H.264 takes, and a colour range that is one."""
+    for name in ("width", "height"):
+        value = getattr(scene.render, name)
+        if value % 2:
+            _fail(
+                source,
+                f"render.{name}",
+                f"got {value}; allowed: an even number of pixels (H.264 with yuv420p)",
+            )
+    lo, hi = scene.render.range
+    if (lo, hi) != (0.0, 0.0) and hi <= lo:
+        _fail(source, "render.range", f"got {[lo, hi]}; allowed: [low, high] with high > low")
+
+
+def _check_sponge(scene: Scene, source: str) -> None:
+    dom, key = scene.domain, "domain.sponge.length"
+    if dom.walls.x_min != "periodic" or not scene.bodies:
+        _fail(
+            source,
+            key,
+            f"got {dom.sponge.length:g} m; allowed: 0, or a length with x periodic and a "
+            "body (the band stays opposite bodies.0)",
+        )
+    room = dom.upper[0] - dom.lower[0] - body_length(scene.bodies[0])
+    if dom.sponge.length >= room:
+        _fail(
+            source,
+            key,
+            f"got {dom.sponge.length:g} m; allowed: < {room:g} m (the channel less the "
+            "body's length, so the band never reaches the body)",
+        )
+
+
+def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
+    """A chain's keys, its gait, its metaballs' sizes and its place in the domain."""
+    _check_body_keys(scene, body, key, source)
+    _check_gait(body, key, source)
+    _check_body_geometry(scene, body, key, source)
+
+
+def _check_body_keys(scene: Scene, body: Body, key: str, source: str) -> None:
+    dim = scene.dim
+    if dim != 2:
+        _fail(
+            source,
+            key,
+            "got a body in a 3D domain; allowed: bodies in 2D scenes (3D swimmers "
+            "are not implemented yet)",
+        )
+    if len(body.radius) not in (1, body.count):
+        _fail(
+            source,
+            f"{key}.radius",
+            f"got {len(body.radius)} radii; allowed: 1 or count ({body.count})",
+        )
+    for j, r in enumerate(body.radius):
+        if r <= 0:
+            _fail(source, f"{key}.radius.{j}", f"got {r}; allowed: > 0 m")
+    for name in ("head", "direction"):
+        if len(getattr(body, name)) != dim:
+            _fail(source, f"{key}.{name}", f"allowed: {dim} numbers (the domain's dimension)")
+    if math.hypot(*body.direction) == 0.0:
+        _fail(source, f"{key}.direction", "got a zero vector; allowed: any nonzero vector")
+    if body.coupling == "kernel" and scene.sph.density == "continuity":
+        # the kernel-mode solid share enters rho only through the summation (fluid.py)
+        _fail(
+            source,
+            f"{key}.coupling",
+            'got "kernel" with sph.density = "continuity"; allowed: "boundary", or '
+            '"kernel" with sph.density = "summation"',
+        )
+    if body.skin and body.coupling != "boundary":
+        _fail(
+            source,
+            f"{key}.skin",
+            'got true with coupling = "kernel"; allowed: false, or true with coupling = "boundary"',
+        )
+
+
+def _check_body_geometry(scene: Scene, body: Body, key: str, source: str) -> None:
+    dom = scene.domain
+    radii = body_radii(body)
+    for j in range(body.count - 1):
+        if body.spacing < radii[j] + radii[j + 1]:
+            _fail(
+                source,
+                f"{key}.spacing",
+                f"got {body.spacing} m: metaballs {j} and {j + 1} "
+                f"overlap at rest; allowed: >= {radii[j] + radii[j + 1]:g} m",
+            )
+    if scene.fluid.enabled and 2 * min(radii) < 2 * scene.fluid.spacing:
+        _fail(
+            source,
+            "fluid.spacing",
+            f"got {scene.fluid.spacing} m: fewer than 2 particles "
+            f"across the smallest metaball (diameter {2 * min(radii):g} m); allowed: <= "
+            f"{min(radii):g} m",
+        )
+    for j, (r, (cx, cy)) in enumerate(zip(radii, chain_centres(body), strict=True)):
+        for ax, c in enumerate((cx, cy)):
+            lo, hi = dom.lower[ax], dom.upper[ax]
+            wall_lo = getattr(dom.walls, WALL_NAMES[2 * ax])
+            if wall_lo == "periodic":
+                continue
+            if c - r < lo or c + r > hi:
+                _fail(
+                    source,
+                    f"{key}.head",
+                    f"got {list(body.head)}: metaball {j} at "
+                    f"({cx:g}, {cy:g}) with radius {r:g} leaves the domain or overlaps a wall; "
+                    f"allowed: every metaball inside {list(dom.lower)}..{list(dom.upper)}",
+                )
+
+
+def _check_gait(body: Body, key: str, source: str) -> None:
+    g = body.gait
+    if g.mode == "force":
+        if g.heading_gain > 0:
+            _fail(
+                source,
+                f"{key}.gait.heading_gain",
+                f'got {g.heading_gain:g} with mode = "force"; allowed: 0, or any value '
+                'with mode = "curvature"',
+            )
+        return
+    if body.count < 3:
+        _fail(
+            source,
+            f"{key}.count",
+            f'got {body.count} with gait.mode = "curvature"; allowed: >= 3 (a joint '
+            "needs two links)",
+        )
+    if body.bending <= 0:
+        _fail(
+            source,
+            f"{key}.bending",
+            'got 0 with gait.mode = "curvature"; allowed: > 0 N m/rad (the muscles\' stiffness)',
+        )
+    if g.start != "ramp":
+        _fail(
+            source,
+            f"{key}.gait.start",
+            f'got "{g.start}" with mode = "curvature"; allowed: "ramp" (the body starts straight)',
+        )

@@ -1,0 +1,131 @@
+"""Actuation: the paper's harmonic force gait, the curvature gait and the heading hold.
+
+Force mode: F = -A M omega^2 sin(omega t + theta_i) n (paper, section 3.2), with
+theta_i = -i * phase_lag so the wave runs from the head (i = 0) to the tail, less its
+net force and moment when it is internal (``_chain_net``). Curvature mode: the
+bending springs are the muscles; joint i's rest angle is kappa_i ds sin(omega t +
+theta_i), plus the heading hold's turning curvature (``_rest_angle``), so the gait is
+internal by construction.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+
+class Actuation:
+    """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the gaits."""
+
+    @ti.func
+    def _normal(self, k):
+        n = self.fixed_normal[k]
+        if self.follow[k] == 1:
+            a = self.prev[k] if self.prev[k] >= 0 else k
+            c = self.next[k] if self.next[k] >= 0 else k
+            t = self.X[a] - self.X[c]
+            t /= ti.max(t.norm(), 1e-12)
+            n = ti.Vector([-t[1], t[0]])
+        return n
+
+    @ti.func
+    def _ramp(self, k, t: ti.f32) -> ti.f32:
+        """Smooth start of the gait, (1 - cos(pi t / T)) / 2 for t < T; 1 without a ramp."""
+        ramp = 1.0
+        if self.ramp[k] > 0.0 and t < self.ramp[k]:
+            ramp = 0.5 * (1.0 - ti.cos(math.pi * t / self.ramp[k]))
+        return ramp
+
+    @ti.func
+    def _gait(self, k, t: ti.f32):
+        """The paper's harmonic force on metaball k at time t (zero in curvature mode)."""
+        s = ti.sin(self.gait_omega[k] * t + self.phase[k]) * self._ramp(k, t)
+        return (
+            -self.amplitude[k]
+            * self.M[k]
+            * self.gait_omega[k]
+            * self.gait_omega[k]
+            * s
+            * self._normal(k)
+        )
+
+    @ti.func
+    def _rest_angle(self, j, t: ti.f32) -> ti.f32:
+        """Curvature gait: the rest turning angle of joint j at time t, rad.
+
+        theta*_j = ds (kappa_j sin(omega t + theta_j) ramp + kappa_h): the midline
+        curvature wave of Gazzola et al. (2011) at the joints, running from head to
+        tail like the force gait's, plus the heading hold's
+        turning curvature kappa_h = clamp(g e, -1/L, 1/L): at most a turning circle of
+        one body length's radius, a fraction of the gait's own curvature. The error
+        e = psi - psi_t + atan(d / L) of the low-passed heading psi steers onto the
+        line through the starting centre of mass at the heading psi_t (line-of-sight
+        guidance, lookahead L; d the centre's offset to the line's left), so a
+        swimmer that crabs is brought back onto its course. A positive kappa_h bends
+        the body counter-clockwise from head to tail, so the head, swimming along
+        that arc, turns clockwise.
+        """
+        kap = self.kappa[j] * ti.sin(self.gait_omega[j] * t + self.phase[j]) * self._ramp(j, t)
+        if self.heading_gain[j] > 0.0:
+            h0 = self.first[j]
+            h = self.heading_lp[h0]
+            d = self.course_offset[h0] * self.turn_cap[j]  # offset in body lengths
+            e = ti.atan2(h[1], h[0]) - self.heading_target[j] + ti.atan2(d, 1.0)
+            e -= 2.0 * math.pi * ti.round(e / (2.0 * math.pi))
+            kap += ti.math.clamp(self.heading_gain[j] * e, -self.turn_cap[j], self.turn_cap[j])
+        return kap * self.rest[j]
+
+    @ti.func
+    def _chain_net(self, k0):
+        """The net gait force and moment of the chain that starts at metaball k0.
+
+        Stores the uniform acceleration a = sum F / sum M, the centre of mass c and
+        the rigid angular acceleration alpha = tau / I about c (tau the moment of the
+        forces less M a, I = sum M |X - c|^2) at k0. Internal actuation subtracts
+        M_i (a + alpha x r_i) from every metaball, so that the gait, like muscles,
+        exerts no net force and no net torque on the chain.
+        """
+        fsum, msum = ti.Vector.zero(ti.f32, self.dim), 0.0
+        c = ti.Vector.zero(ti.f32, self.dim)
+        for j in range(k0, self.last[k0] + 1):
+            fsum += self.Fa[j]
+            msum += self.M[j]
+            c += self.M[j] * self.X[j]
+        c /= msum
+        acc = fsum / msum
+        tau, inertia = 0.0, 0.0
+        for j in range(k0, self.last[k0] + 1):
+            r = self.X[j] - c
+            g = self.Fa[j] - self.M[j] * acc
+            tau += r[0] * g[1] - r[1] * g[0]
+            inertia += self.M[j] * r.norm_sqr()
+        alpha = 0.0
+        if inertia > 0.0:
+            alpha = tau / inertia
+        self._net_acc[k0] = acc
+        self._net_com[k0] = c
+        self._net_alpha[k0] = alpha
+
+    @ti.func
+    def _actuate(self, t):
+        """Fa (force mode) and the joints' rest angles (curvature mode) at time t."""
+        for k in range(self.n):
+            self.Fa[k] = self._gait(k, t)
+            if self.curving[k] == 1:
+                self.bend0[k] = self._rest_angle(k, t)
+        for k in range(self.n):
+            if self.internal[k] == 1 and k == self.first[k]:
+                self._chain_net(k)
+        for k in range(self.n):
+            if self.internal[k] == 1:
+                h = self.first[k]
+                r = self.X[k] - self._net_com[h]
+                rigid = self._net_acc[h] + self._net_alpha[h] * ti.Vector([-r[1], r[0]])
+                self.Fa[k] -= self.M[k] * rigid
+
+    def set_force_gait(self, amplitudes: np.ndarray, frequency: float, phase_lag: float) -> None:
+        """The force gait's A_i (m, per metaball), frequency (Hz) and phase lag (rad)."""
+        self.amplitude.from_numpy(np.asarray(amplitudes, dtype=np.float32))
+        self.gait_omega.fill(2 * math.pi * frequency)
+        idx = np.arange(self.n) - self.first.to_numpy()
+        self.phase.from_numpy((-idx * phase_lag).astype(np.float32))

@@ -1,0 +1,202 @@
+"""Metaball chains: the metaballs' fields, their set-up, and the force pass.
+
+Each metaball is a rigid disc (centre X, angle phi) integrated with velocity Verlet
+like the fluid. The forces on metaball k are all per metaball, gathered without
+atomics so that sums are deterministic: the fluid's (``coupling``), the gait's
+(``actuation``), and springs, bending, contact, gravity and walls (``mechanics``).
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ...config.derived import SPRING_DT, Derived
+from ...config.schema import Scene
+from ...setup.chain import Chain
+from ...setup.kernel_shapes import surface_kernel
+from ...setup.layout import Layout
+from ...setup.metaballs import metaball_columns
+from ..domain import Domain
+from ..kernels import Kernel
+from ..particles import Particles
+from .actuation import Actuation
+from .coupling import KERNEL_BLOCKS, SURFACE_SAMPLES, Coupling
+from .mechanics import Mechanics
+
+
+@ti.data_oriented
+class Bodies(Coupling, Actuation, Mechanics):
+    """All metaballs of a scene, chains stored one after another (head first)."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        der: Derived,
+        layout: Layout,
+        ps: Particles,
+        kernel: Kernel,
+        domain: Domain,
+    ) -> None:
+        chains = layout.chains
+        self.dim, self.ps, self.kernel, self.domain = der.dim, ps, kernel, domain
+        self.n = max(sum(len(c.radii) for c in chains), 1)
+        self.active = bool(chains)
+        self.h, self.rho0, self.c0 = der.h, der.rho0, der.c0
+        self.alpha, self.nu, self.eta2 = scene.sph.alpha, der.nu, 0.01 * der.h * der.h
+        self.gravity = tuple(float(g) for g in scene.sph.gravity)
+        self._allocate(self.n, self.dim)
+        self._surface_table(scene, der)
+        self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
+            scene.fluid.enabled
+        )
+        self.has_boundary = any(c.body.coupling == "boundary" for c in chains)
+        self.stretch_limit = 0.5  # largest |d - L0| / L0 of a link before a run stops
+        self.omega_spring = 0.0
+        if self.active:
+            self._load(der, chains, layout.owner, layout.link)
+
+    def _allocate(self, n: int, dim: int) -> None:
+        """The metaballs' fields, each with its meaning and unit."""
+        f32v = lambda: ti.Vector.field(dim, ti.f32, n)  # noqa: E731
+        f32s = lambda: ti.field(ti.f32, n)  # noqa: E731
+        i32s = lambda: ti.field(ti.i32, n)  # noqa: E731
+        # --- state
+        self.X, self.V = f32v(), f32v()  # centre, m (unwrapped); velocity, m/s
+        self.phi, self.omega = f32s(), f32s()  # angle, rad; angular velocity, rad/s
+        # --- forces, refreshed every step
+        self.F = f32v()  # total force, N
+        self.tau = f32s()  # total torque, N m
+        self.Ff = f32v()  # fluid force, N
+        self.Fa = f32v()  # actuation force, N
+        self.power = ti.field(ti.f32, ())  # actuation power sum F_a . V, W
+        # --- internal gait: the chain's net acceleration, centre of mass and angular
+        # acceleration, at its first metaball (scratch, refreshed every step)
+        self._net_acc, self._net_com, self._net_alpha = f32v(), f32v(), f32s()
+        self.bend0 = f32s()  # curvature gait: rest turning angle of joint k now, rad
+        self.heading_lp = f32v()  # heading hold: low-passed unit heading, at the first metaball
+        self.course_offset = f32s()  # heading hold: centre of mass's offset from its line, m
+        # --- constants
+        self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
+        self.phase = f32s()  # gait phase theta_i, rad
+        self.amplitude, self.gait_omega = f32s(), f32s()  # gait amplitude A, m; omega, rad/s
+        self.curving = i32s()  # 1: curvature gait, 0: the paper's force gait
+        self.kappa = f32s()  # curvature gait: amplitude at joint k, 1/m
+        self.heading_gain = f32s()  # heading hold: gain, 1/(m rad)
+        self.heading_target = f32s()  # heading hold: the heading it holds, rad
+        self.turn_cap = f32s()  # heading hold: largest turning curvature 1/L, 1/m
+        self.course_origin = f32v()  # heading hold: the line's origin, the starting centre of mass
+        self.ramp = f32s()  # ramp-up time, s (0 = none)
+        self.ks, self.cs, self.kb = f32s(), f32s(), f32s()  # N/m, N s/m, N m/rad
+        self.rest = f32s()  # rest distance to the next metaball, m
+        self.prev, self.next = i32s(), i32s()  # chain neighbours, -1 at the ends
+        self.first, self.last = i32s(), i32s()  # first and last metaball of the chain
+        self.internal = i32s()  # 1: remove the chain mean of the actuation
+        self.follow = i32s()  # 1: actuation along the local body normal
+        self.fixed_normal = f32v()  # fixed transverse direction
+        self.kernel_coupled = i32s()  # 1: kernel coupling, 0: boundary particles
+        self.disc_lo, self.disc_hi = i32s(), i32s()  # pid range of its boundary particles
+        self.skin_lo, self.skin_hi = i32s(), i32s()  # pid range of the skin of link (k, k+1)
+        self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
+
+    def _surface_table(self, scene: Scene, der: Derived) -> None:
+        """The rim kernel Phi and its derivative, tabulated for kernel coupling."""
+        self.support = der.support
+        self.tab_ds = 2.0 * der.support / (SURFACE_SAMPLES - 1)
+        self.phi_tab = ti.field(ti.f32, SURFACE_SAMPLES)  # Phi(s), s = -2h..2h
+        self.dphi_tab = ti.field(ti.f32, SURFACE_SAMPLES)  # dPhi/ds, 1/m
+        phi, dphi = surface_kernel(scene.sph.kernel, der.h, SURFACE_SAMPLES)
+        self.phi_tab.from_numpy(phi.astype(np.float32))
+        self.dphi_tab.from_numpy(dphi.astype(np.float32))
+
+    # ------------------------------------------------------------ set-up
+    def _load(self, der: Derived, chains: list[Chain], owner: np.ndarray, link: np.ndarray) -> None:
+        cols, self.omega_spring = metaball_columns(chains, der, owner, link)
+        # one kernel stores every column (a from_numpy per field is a kernel each, and
+        # adds to every start): the f32 and the i32 fields side by side in one table each, a
+        # vector field over dim columns; _columns holds (field, first column, width)
+        tables: dict[str, list[np.ndarray]] = {"f32": [], "i32": []}
+        self._columns: dict[str, list[tuple[ti.Field, int, int]]] = {"f32": [], "i32": []}
+        width = {"f32": 0, "i32": 0}
+        for name, values in cols.items():
+            field = getattr(self, name)
+            dtype = "f32" if field.dtype == ti.f32 else "i32"
+            arr = np.asarray(values).reshape(self.n, -1)
+            self._columns[dtype].append((field, width[dtype], arr.shape[1]))
+            tables[dtype].append(arr)
+            width[dtype] += arr.shape[1]
+        self._store(
+            np.concatenate(tables["f32"], axis=1).astype(np.float32),
+            np.concatenate(tables["i32"], axis=1).astype(np.int32),
+        )
+
+    @ti.kernel
+    def _store(
+        self,
+        f: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        i: ti.types.ndarray(dtype=ti.i32, ndim=2),
+    ):
+        """The metaballs' constants and initial state from :meth:`_load`'s columns."""
+        for k in range(self.n):
+            for field, col, width in ti.static(self._columns["f32"]):
+                if ti.static(width == 1):
+                    field[k] = f[k, col]
+                else:
+                    for d in ti.static(range(width)):
+                        field[k][d] = f[k, col + d]
+            for field, col, _ in ti.static(self._columns["i32"]):
+                field[k] = i[k, col]
+            self.phi[k] = 0.0
+            self.omega[k] = 0.0
+
+    def dt_limit(self) -> float:
+        """Largest stable step for the springs and contacts, s (inf without bodies)."""
+        return SPRING_DT / self.omega_spring if self.omega_spring > 0 else math.inf
+
+    # ------------------------------------------------------------ kinematics
+    @ti.func
+    def rot(self, phi: ti.f32, d):
+        c, s = ti.cos(phi), ti.sin(phi)
+        return ti.Vector([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+
+    @ti.func
+    def centre_x(self) -> ti.f32:
+        """x of the first chain's centre of mass, m (unwrapped)."""
+        c, m = 0.0, 0.0
+        ti.loop_config(serialize=True)
+        for j in range(self.last[0] + 1):
+            c += self.M[j] * self.X[j][0]
+            m += self.M[j]
+        return c / m
+
+    @ti.func
+    def _heading(self, k0):
+        """Unit heading of the chain that starts at k0: its mean link direction, tail to head."""
+        s = ti.Vector.zero(ti.f32, self.dim)
+        for j in range(k0, self.last[k0]):
+            d = self.X[j] - self.X[j + 1]
+            s += d / ti.max(d.norm(), 1e-12)
+        return s / ti.max(s.norm(), 1e-12)
+
+    @ti.func
+    def _link(self, k):
+        """Link (k, next k): d, unit normal n (d turned +90 deg), turn rate (d x dv)/|d|^2, dv."""
+        d = self.X[self.next[k]] - self.X[k]
+        dv = self.V[self.next[k]] - self.V[k]
+        r2 = d.norm_sqr()
+        n = ti.Vector([-d[1], d[0]]) / ti.sqrt(r2)
+        return d, n, (d[0] * dv[1] - d[1] * dv[0]) / r2, dv
+
+    @ti.func
+    def _forces(self, t):
+        self._fluid_forces()
+        self._actuate(t)
+        self._total_forces()
+        self._power()
+
+    @ti.func
+    def update_forces(self, t):
+        """All forces and torques on the metaballs at time t (fluid forces already known)."""
+        if ti.static(self.has_kernel):
+            self._kernel_reaction()
+        self._forces(t)

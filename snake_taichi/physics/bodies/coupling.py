@@ -1,0 +1,169 @@
+"""Fluid-body coupling: boundary particles carried by the discs and the skin, the
+forces they pass back, and the paper's kernel-mode metaballs.
+
+Boundary mode (Akinci et al. 2012): each disc carries its boundary particles rigidly,
+each skin particle rides on its link (``place_particles``), and a metaball sums the
+fluid forces on its particles, their torque, and its share of its links' skin
+(``_skin_share``). Kernel mode: a metaball is the smoothed indicator of its disc and
+acts on the fluid through the rim kernel Phi (``_kernel_pair``).
+"""
+
+import taichi as ti
+
+from ...setup.kinds import BODY, FLUID
+
+KERNEL_BLOCKS = 64  # fluid blocks of the deterministic kernel-mode force reduction
+SURFACE_SAMPLES = 257  # table of the rim kernel Phi over [-2h, 2h]
+
+
+class Coupling:
+    """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the coupling."""
+
+    @ti.func
+    def place_particles(self):
+        """Move each disc's boundary particles rigidly with it, and each skin particle
+        with its link: x = X_k + sigma (X_k+1 - X_k) + q n, so it stays at the same
+        fraction of the link and distance from its axis as the link stretches and turns.
+        """
+        ps = self.ps
+        for i in range(ps.n):
+            if ps.kind[i] == BODY:
+                pid = ps.pid[i]
+                k = ps.owner[pid]
+                x, v = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
+                if k >= 0:
+                    d = self.rot(self.phi[k], ps.offset[pid])
+                    x = self.X[k] + d
+                    v = self.V[k] + self.omega[k] * ti.Vector([-d[1], d[0]])
+                else:
+                    k = ps.link[pid]
+                    sq = ps.offset[pid]
+                    d, n, wl, dv = self._link(k)
+                    x = self.X[k] + sq[0] * d + sq[1] * n
+                    v = self.V[k] + sq[0] * dv + sq[1] * wl * ti.Vector([-n[1], n[0]])
+                ps.x[i] = self.domain.wrap(x)
+                ps.v[i] = v
+
+    # ------------------------------------------------------------ kernel coupling
+    @ti.func
+    def _surface(self, d):
+        """(Phi, dPhi/ds) of the rim kernel at signed distance d from the rim."""
+        u = ti.math.clamp((d + self.support) / self.tab_ds, 0.0, SURFACE_SAMPLES - 1.001)
+        j = ti.cast(ti.floor(u), ti.i32)
+        f = u - j
+        phi = (1 - f) * self.phi_tab[j] + f * self.phi_tab[j + 1]
+        dphi = (1 - f) * self.dphi_tab[j] + f * self.dphi_tab[j + 1]
+        return phi, dphi
+
+    @ti.func
+    def _kernel_pair(self, i, k):
+        """Acceleration of fluid particle i due to kernel-mode metaball k.
+
+        The metaball is the smoothed indicator of its disc, rho_k(x) = rho0 Phi(|x - X_k| - R)
+        (kernels spread over its surface, the paper's fig. 4). The SPH pressure force
+        of the continuous solid, with its pressure mirrored from the fluid, is then
+        -(2 P_i / rho_i^2) grad rho_k; the viscous terms use the rim distance.
+        """
+        ps = self.ps
+        res = ti.Vector.zero(ti.f32, self.dim)
+        rij = self.domain.nearest_image(ps.x[i] - self.X[k])
+        r = rij.norm()
+        d = r - self.R[k]
+        if d < self.support and r > 0.0:
+            e = rij / r
+            _, dphi = self._surface(d)
+            grad = self.rho0 * dphi * e  # grad rho_k at x_i
+            rho_i = ps.rho[i]
+            res = -2.0 * ps.p[i] / (rho_i * rho_i) * grad
+            vik = ps.v[i] - self.V[k]
+            dc = ti.max(d, 0.5 * self.h)
+            r2e = dc * dc + self.eta2
+            vr = vik.dot(e) * dc
+            if ti.static(self.alpha > 0.0):
+                if vr < 0.0:
+                    res += self.alpha * self.c0 * self.h * vr / (r2e * rho_i) * grad
+            if ti.static(self.nu > 0.0):
+                res += 2.0 * self.nu / rho_i * dc * grad.dot(e) / r2e * vik
+        return res
+
+    @ti.func
+    def kernel_density(self, i) -> ti.f32:
+        """Density that kernel-mode metaballs add at fluid particle i."""
+        rho = 0.0
+        for k in range(self.n):
+            if self.kernel_coupled[k] == 1:
+                d = self.domain.nearest_image(self.ps.x[i] - self.X[k]).norm() - self.R[k]
+                if d < self.support:
+                    phi, _ = self._surface(d)
+                    rho += self.rho0 * phi
+        return rho
+
+    @ti.func
+    def kernel_accel(self, i):
+        """Acceleration that kernel-mode metaballs exert on fluid particle i."""
+        acc = ti.Vector.zero(ti.f32, self.dim)
+        for k in range(self.n):
+            if self.kernel_coupled[k] == 1:
+                acc += self._kernel_pair(i, k)
+        return acc
+
+    @ti.func
+    def _kernel_reaction(self):
+        ps = self.ps
+        chunk = (ps.n + KERNEL_BLOCKS - 1) // KERNEL_BLOCKS
+        for k, blk in ti.ndrange(self.n, KERNEL_BLOCKS):
+            f = ti.Vector.zero(ti.f32, self.dim)
+            if self.kernel_coupled[k] == 1:
+                for i in range(blk * chunk, ti.min((blk + 1) * chunk, ps.n)):
+                    if ps.kind[i] == FLUID:
+                        f -= ps.mass[i] * self._kernel_pair(i, k)
+            self._part[k, blk] = f
+
+    # ------------------------------------------------------------ forces
+    @ti.func
+    def _skin_share(self, k, end: ti.template()):
+        """Force that the skin of link (k, k+1) passes to its metaball k (end 0) or k+1 (1).
+
+        A skin particle's force F at (sigma, q) goes to the two ends in the ratio
+        1 - sigma : sigma, and its moment q (n x F) about the axis as the couple
+        +-(q (n x F) / |d|) n on k+1 and k. Linear and angular momentum are kept
+        exactly, and the work matches the particle's velocity (``place_particles``).
+        """
+        ps = self.ps
+        f = ti.Vector.zero(ti.f32, self.dim)
+        if self.skin_hi[k] > self.skin_lo[k]:
+            d, n, _, _ = self._link(k)
+            inv_len = 1.0 / d.norm()
+            for pid in range(self.skin_lo[k], self.skin_hi[k]):
+                fb = ps.fb[ps.where[pid]]
+                sq = ps.offset[pid]
+                couple = sq[1] * (n[0] * fb[1] - n[1] * fb[0]) * inv_len * n
+                if ti.static(end == 0):
+                    f += (1.0 - sq[0]) * fb - couple
+                else:
+                    f += sq[0] * fb + couple
+        return f
+
+    @ti.func
+    def _fluid_forces(self):
+        """Ff and tau: the fluid's force and torque on every metaball."""
+        ps = self.ps
+        for k in range(self.n):
+            f = ti.Vector.zero(ti.f32, self.dim)
+            tau = 0.0
+            if self.kernel_coupled[k] == 1:
+                for blk in range(KERNEL_BLOCKS):
+                    f += self._part[k, blk]
+            else:
+                for pid in range(self.disc_lo[k], self.disc_hi[k]):
+                    s = ps.where[pid]
+                    fb = ps.fb[s]
+                    d = self.rot(self.phi[k], ps.offset[pid])
+                    f += fb
+                    tau += d[0] * fb[1] - d[1] * fb[0]
+                if self.next[k] >= 0:
+                    f += self._skin_share(k, 0)
+                if self.prev[k] >= 0:
+                    f += self._skin_share(self.prev[k], 1)
+            self.Ff[k] = f
+            self.tau[k] = tau

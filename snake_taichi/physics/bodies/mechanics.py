@@ -1,0 +1,141 @@
+"""Mechanics of the chains: velocity Verlet for the discs, springs, bending, contact
+and walls.
+
+- springs to the chain neighbours, F = k (d - L0) e + c ((v_j - v_k) . e) e;
+- bending, an angular spring E = kb (theta - theta*)^2 / 2 on the turning angle of
+  each joint (theta* = 0 but in curvature mode);
+- contact, a penalty k_c (R_k + R_j - d) on any overlapping metaball;
+- gravity M g; reflecting walls act on the disc's rim, particle walls by penalty.
+"""
+
+import math
+
+import taichi as ti
+
+from ...setup.metaballs import CONTACT_FACTOR
+
+
+class Mechanics:
+    """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the mechanics."""
+
+    @ti.func
+    def kick(self, dt):
+        """Half kick: V += F/M dt, omega += tau/I dt."""
+        for k in range(self.n):
+            self.V[k] += self.F[k] / self.M[k] * dt
+            self.omega[k] += self.tau[k] / self.I[k] * dt
+
+    @ti.func
+    def drift(self, dt):
+        """Drift the centres and angles; reflecting walls act on each disc's rim."""
+        for k in range(self.n):
+            x, v = self.domain.reflect(self.X[k] + self.V[k] * dt, self.V[k], self.R[k])
+            self.X[k] = x
+            self.V[k] = v
+            self.phi[k] += self.omega[k] * dt
+        for k in range(self.n):
+            if self.heading_gain[k] > 0.0 and k == self.first[k]:
+                # first-order low-pass, time constant half a gait period: the hold
+                # sees the swimming direction, and the body's swing (+-10 deg on the
+                # HD snake) is cut to +-3 deg
+                rate = ti.min(dt * self.gait_omega[k] / math.pi, 1.0)
+                self.heading_lp[k] += rate * (self._heading(k) - self.heading_lp[k])
+                c = ti.Vector.zero(ti.f32, self.dim)
+                for j in range(k, self.last[k] + 1):
+                    c += self.X[j]
+                c = c / (self.last[k] - k + 1) - self.course_origin[k]
+                a = self.heading_target[k]
+                self.course_offset[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
+
+    @ti.func
+    def _spring(self, k, j, rest):
+        """Force on k from the spring to j."""
+        d = self.X[j] - self.X[k]
+        dist = d.norm()
+        e = d / ti.max(dist, 1e-12)
+        dv = (self.V[j] - self.V[k]).dot(e)
+        return (self.ks[k] * (dist - rest) + self.cs[k] * dv) * e
+
+    @ti.func
+    def _bend(self, j, k):
+        """Force on metaball k from the angular spring at joint j (j-1, j, j+1)."""
+        f = ti.Vector.zero(ti.f32, self.dim)
+        a, c = self.prev[j], self.next[j]
+        if a >= 0 and c >= 0 and self.kb[j] > 0.0:
+            u = self.X[j] - self.X[a]
+            w = self.X[c] - self.X[j]
+            theta = ti.atan2(u[0] * w[1] - u[1] * w[0], u.dot(w))
+            pu = ti.Vector([-u[1], u[0]]) / u.norm_sqr()
+            pw = ti.Vector([-w[1], w[0]]) / w.norm_sqr()
+            grad = ti.Vector.zero(ti.f32, self.dim)
+            if k == a:
+                grad = pu
+            elif k == j:
+                grad = -pu - pw
+            elif k == c:
+                grad = pw
+            f = -self.kb[j] * (theta - self.bend0[j]) * grad
+        return f
+
+    @ti.func
+    def _contact(self, k, f):
+        """f plus the contact penalties of every metaball overlapping k."""
+        for j in range(self.n):
+            if j != k:
+                d = self.X[k] - self.X[j]
+                dist = d.norm()
+                gap = self.R[k] + self.R[j] - dist
+                if gap > 0.0:
+                    f += CONTACT_FACTOR * self.ks[k] * gap * d / ti.max(dist, 1e-12)
+        return f
+
+    @ti.func
+    def _wall_penalty(self, k, f):
+        """f plus the penalties of the particle walls that k's rim overlaps."""
+        dom = self.domain
+        for a in ti.static(range(self.dim)):
+            r = self.R[k]
+            if ti.static(dom.modes[2 * a] == "particles"):
+                gap = dom.lower[a] + r - self.X[k][a]
+                if gap > 0.0:
+                    f[a] += CONTACT_FACTOR * self.ks[k] * gap
+            if ti.static(dom.modes[2 * a + 1] == "particles"):
+                gap = self.X[k][a] - (dom.upper[a] - r)
+                if gap > 0.0:
+                    f[a] -= CONTACT_FACTOR * self.ks[k] * gap
+        return f
+
+    @ti.func
+    def _total_forces(self):
+        """F: fluid, actuation, bending, gravity, springs, contact and wall penalties."""
+        for k in range(self.n):
+            bend = ti.Vector.zero(ti.f32, self.dim)
+            for j in range(ti.max(self.first[k], k - 1), ti.min(self.last[k], k + 1) + 1):
+                bend += self._bend(j, k)
+            if self.curving[k] == 1:  # the bending springs are the muscles
+                self.Fa[k] = bend
+                bend = ti.Vector.zero(ti.f32, self.dim)
+            f = self.Ff[k] + self.Fa[k] + bend + self.M[k] * ti.Vector(self.gravity, dt=ti.f32)
+            if self.prev[k] >= 0:
+                f += self._spring(k, self.prev[k], self.rest[self.prev[k]])
+            if self.next[k] >= 0:
+                f += self._spring(k, self.next[k], self.rest[k])
+            f = self._contact(k, f)
+            self.F[k] = self._wall_penalty(k, f)
+
+    @ti.func
+    def _power(self):
+        """power: the actuation's rate of work, sum of F_a . V (serial: deterministic)."""
+        p = 0.0
+        ti.loop_config(serialize=True)
+        for k in range(self.n):
+            p += self.Fa[k].dot(self.V[k])
+        self.power[None] = p
+
+    @ti.func
+    def max_stretch(self, out: ti.template()):
+        """Largest |d - L0| / L0 over the chain links, into the 0-d field ``out``."""
+        for k in range(self.n):
+            if self.next[k] >= 0:
+                d = (self.X[self.next[k]] - self.X[k]).norm()
+                ti.atomic_max(out[None], ti.abs(d - self.rest[k]) / self.rest[k])

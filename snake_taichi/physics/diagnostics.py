@@ -1,0 +1,190 @@
+"""Diagnostics of a running simulation: the per-step health numbers, the checks that
+stop an unstable run, and the vorticity field.
+
+The health numbers are reduced in one pass after every step; :func:`check_health`
+turns them into a :class:`~snake_taichi.errors.SimulationError` that names the
+step, the time, the check that fired and its likely cause. The vorticity
+omega = curl v is the SPH estimate sum_j m_j / rho_j (v_j - v_i) x grad W_ij
+(Monaghan 1992, eq. 4.3 for a gradient of v).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from ..config.derived import Derived
+from ..config.schema import Scene
+from ..errors import SimulationError
+from ..setup.kinds import FLUID, WALL
+
+# indices into the per-step statistics
+S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT, S_STRETCH, S_RHOMAX = range(7)
+N_STATS = 7
+STATS_BLOCK = 1024  # particles per block of the health-number reduction
+
+
+@dataclass(frozen=True)
+class StepStats:
+    """Cheap per-step health numbers (fluid and body particles)."""
+
+    max_speed: float  # m/s
+    max_accel: float  # m/s^2
+    max_density_error: float  # max |rho/rho0 - 1| over fluid
+    non_finite: int  # particles with NaN/inf position, velocity or density
+    escaped: int  # fluid particles outside the domain
+    max_stretch: float = 0.0  # largest |d - L0| / L0 of a metaball link
+    max_density_ratio: float = 1.0  # largest rho/rho0 over fluid (compression)
+
+
+def stats_from(values) -> StepStats:
+    """StepStats from the raw statistics vector (kernel output or checkpoint)."""
+    v = [float(x) for x in values]
+    return StepStats(
+        v[S_VMAX], v[S_AMAX], v[S_DENS], int(v[S_BAD]), int(v[S_OUT]), v[S_STRETCH], v[S_RHOMAX]
+    )
+
+
+@ti.data_oriented
+class Health:
+    """The health-number reduction over particles and metaball links."""
+
+    def __init__(self, der: Derived, ps, fluid, bodies, domain) -> None:
+        self.der, self.ps, self.fluid, self.bodies, self.dim = der, ps, fluid, bodies, der.dim
+        self.lower, self.upper, self.modes = domain.lower, domain.upper, domain.modes
+        self.escape_tol = float(der.dx)  # how far outside a face a fluid particle has escaped
+        # one vector, so that reading it back is one host access (to_numpy: a kernel launch)
+        self._stats = ti.Vector.field(N_STATS, ti.f32, ())
+        self._stretch = ti.field(ti.f32, ())
+
+    def read(self) -> StepStats:
+        """The numbers of the last :meth:`measure` (one host access)."""
+        return stats_from(self._stats[None].to_list())
+
+    @ti.func
+    def measure(self):
+        """Per-step health numbers into ``_stats`` (max speed, accel, density error...).
+
+        Reduced per block of STATS_BLOCK particles in registers, then one atomic per
+        block and statistic (per-particle atomics on 7 shared words contend across threads).
+        """
+        ps = self.ps
+        self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
+        for blk in range((ps.n + STATS_BLOCK - 1) // STATS_BLOCK):
+            vmax, amax, dens, rhomax, bad, out = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            for i in range(blk * STATS_BLOCK, ti.min((blk + 1) * STATS_BLOCK, ps.n)):
+                if ps.kind[i] != WALL:
+                    v, a = ps.v[i], ps.a[i]
+                    finite = True
+                    for d in ti.static(range(self.dim)):
+                        xd, vd = ps.x[i][d], v[d]
+                        if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
+                            finite = False
+                    if ps.kind[i] == FLUID:
+                        r = ps.rho[i]
+                        if not (r == r) or ti.abs(r) > 1e30:
+                            finite = False
+                        dens = ti.max(dens, ti.abs(r / self.der.rho0 - 1.0))
+                        own = r  # the fluid's own density: kernel-mode metaballs' solid removed
+                        if ti.static(self.fluid.solid_in_density):
+                            own -= self.fluid.solid[i]  # stored by this step's density pass
+                        rhomax = ti.max(rhomax, own / self.der.rho0)
+                        amax = ti.max(amax, a.norm())
+                        escaped = False
+                        for d in ti.static(range(self.dim)):
+                            if ti.static(self.modes[2 * d] != "periodic"):
+                                lo = self.lower[d] - self.escape_tol
+                                hi = self.upper[d] + self.escape_tol
+                                if ps.x[i][d] < lo or ps.x[i][d] > hi:
+                                    escaped = True
+                        if escaped:
+                            out += 1.0
+                    if not finite:
+                        bad += 1.0
+                    vmax = ti.max(vmax, v.norm())
+            ti.atomic_max(self._stats[None][S_VMAX], vmax)
+            ti.atomic_max(self._stats[None][S_AMAX], amax)
+            ti.atomic_max(self._stats[None][S_DENS], dens)
+            ti.atomic_max(self._stats[None][S_RHOMAX], rhomax)
+            ti.atomic_add(self._stats[None][S_BAD], bad)
+            ti.atomic_add(self._stats[None][S_OUT], out)
+        if ti.static(self.bodies.active):
+            self._stretch[None] = 0.0
+            self.bodies.max_stretch(self._stretch)
+            self._stats[None][S_STRETCH] = self._stretch[None]
+
+
+def check_health(
+    s: StepStats, step: int, t: float, dt: float, scene: Scene, der: Derived, stretch_limit: float
+) -> None:
+    """Raise :class:`SimulationError` if the step that gave ``s`` went unstable."""
+    ratio, cfl, c0 = s.max_density_ratio, scene.time.cfl, der.c0
+    checks = (
+        (
+            s.non_finite or not math.isfinite(s.max_speed) or not math.isfinite(s.max_accel),
+            f"NaN or inf in {s.non_finite} particles",
+            f"The time step is too large for the forces: lower time.cfl (now {cfl}) or "
+            f"raise sph.sound_speed (c0 = {c0:g} m/s).",
+        ),
+        (
+            s.escaped,
+            f"{s.escaped} fluid particles left the domain",
+            "Particles tunnelled through a wall: lower time.cfl, raise c0, or add wall "
+            "layers (domain.walls.layers).",
+        ),
+        (
+            ratio > scene.run.max_density_ratio,
+            f"density ratio rho/rho0 reached {ratio:.3g} (bound {scene.run.max_density_ratio})",
+            f"The fluid is compressing: raise c0 (now {c0:g} m/s) or lower time.cfl (now {cfl}).",
+        ),
+        (
+            dt and dt < scene.time.dt_min,
+            f"time step collapsed to {dt:.3g} s (floor {scene.time.dt_min:g} s)",
+            "Accelerations are exploding: lower the spring stiffness or the gait "
+            "amplitude, or raise c0.",
+        ),
+        (
+            s.max_stretch > stretch_limit,
+            f"a metaball link stretched by {s.max_stretch:.0%}",
+            "The springs are too soft for the fluid forces: raise bodies.N.stiffness, or "
+            "lower the gait amplitude.",
+        ),
+    )
+    for fired, check, hint in checks:
+        if fired:
+            raise SimulationError(step, t, check, hint)
+
+
+@ti.data_oriented
+class Vorticity:
+    """The 2D vorticity omega_z of every fluid particle (0 elsewhere, and in 3D)."""
+
+    def __init__(self, ps, grid, kernel, fluid) -> None:
+        self.ps, self.grid, self.kernel, self.fluid, self.dim = ps, grid, kernel, fluid, ps.dim
+        self.omega = ti.field(ti.f32, ps.n)  # omega_z, 1/s, in the current sorted order
+
+    @ti.func
+    def _task(self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
+        g = self.kernel.grad(rij, r)
+        dv = nb["v"] - self.ps.v[i]  # zero for j = i
+        w = self.fluid.mass_of(j, fluid_j) / nb["rho"] * (dv[1] * g[0] - dv[0] * g[1])
+        if ti.static(not fluid_j):
+            w = ti.select(self.ps.kind[j] == FLUID, w, 0.0)
+        acc += w
+
+    @ti.kernel
+    def compute(self):
+        for i in range(self.ps.n):
+            q = 0.0
+            if ti.static(self.dim == 2):
+                if self.ps.kind[i] == FLUID:
+                    self.grid.for_each_neighbour(i, self._task, q, ("v", "rho"))
+            self.omega[i] = q
+
+    def by_pid(self) -> np.ndarray:
+        """omega_z of every particle now, in original-id order, 1/s."""
+        self.compute()
+        out = np.empty(self.ps.n, dtype=np.float32)
+        out[self.ps.pid.to_numpy()] = self.omega.to_numpy()
+        return out

@@ -1,0 +1,70 @@
+"""A simulation's exact state as numpy arrays, and its restoration.
+
+The arrays are the fields in their current (sorted) order with the neighbour lists'
+reference positions, so that a restored simulation steps bit for bit as the one that
+was saved (the lists are rebuilt on the same steps).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .diagnostics import stats_from
+
+PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
+# key -> Bodies field ("hbar": the heading hold's low-passed heading, so that states
+# saved before the field's rename still load)
+BODY_FIELDS = {
+    **{k: k for k in ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")},
+    "hbar": "heading_lp",
+}
+SCALARS = ("t", "steps", "dt", "stats")
+
+
+def get_state(sim: Any) -> dict[str, np.ndarray]:
+    """Every array an exact restart of ``sim`` needs (keys ``ps_*``, ``b_*``,
+    ``grid_*``, ``t``, ``steps``, ``dt``, ``stats``)."""
+    data = {f"ps_{k}": getattr(sim.ps, k).to_numpy() for k in PARTICLE_FIELDS}
+    if sim.bodies.active:
+        data.update({f"b_{k}": getattr(sim.bodies, f).to_numpy() for k, f in BODY_FIELDS.items()})
+    data["grid_x_ref"] = sim.grid.x_ref.to_numpy()
+    data["grid_shape"] = np.asarray(sim.grid.shape)
+    data.update(
+        t=np.float64(sim.t),
+        steps=np.int64(sim.steps),
+        dt=np.float64(sim.dt),
+        stats=np.asarray(dataclasses.astuple(sim.stats), dtype=np.float64),
+    )
+    return data
+
+
+def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
+    """Restore what :func:`get_state` returned (raises ValueError for another scene)."""
+    if data["ps_x"].shape != sim.ps.x.shape + (sim.dim,):
+        raise ValueError("the state does not match this scene's particle count")
+    for k in PARTICLE_FIELDS:
+        getattr(sim.ps, k).from_numpy(data[f"ps_{k}"])
+    if sim.bodies.active:
+        for k, f in BODY_FIELDS.items():
+            getattr(sim.bodies, f).from_numpy(data[f"b_{k}"])
+    # the saved order is sorted by the writer's cells: the lists are restored only
+    # into the same cells (not, say, from the API with another neighbour skin)
+    same_cells = "grid_shape" not in data or tuple(data["grid_shape"]) == sim.grid.shape
+    if "grid_x_ref" in data and same_cells:
+        sim.grid.x_ref.from_numpy(data["grid_x_ref"])
+        sim.grid.rebuild_at_reference()
+    else:  # written before the neighbour lists, or for other cells: rebuild them
+        sim.state_changed()
+    sim.t = float(data["t"])
+    sim.steps = int(data["steps"])
+    sim.dt = float(data["dt"])
+    sim.stats = stats_from(data["stats"])
+
+
+def is_state_key(key: str) -> bool:
+    """Whether ``key`` of a saved file belongs to the state (the rest are extras)."""
+    return key in SCALARS or key.startswith(("ps_", "b_", "grid_"))

@@ -1,0 +1,262 @@
+"""Painting a frame in Taichi kernels, for GGUI's offscreen window.
+
+Per frame, Taichi kernels paint the whole image and GGUI shows it:
+1. ``fill`` colours fluid particles by speed, pressure or vorticity through a fixed
+   colormap range (so frames compare), wall particles grey;
+2. ``splat`` rasterises each particle as a disc of radius spacing/2 (times
+   ``render.particle_scale``): each pixel keeps the largest particle id covering it,
+   so later particles lie on top, as GGUI draws circles in vertex order, and the
+   picture does not flicker when the neighbour grid re-sorts the particles;
+3. ``paint`` colours the pixels, draws the reflecting faces of the domain as lines and
+   the snake as a metaball implicit surface, a sum of compact falloffs
+   (1 - (d / 2R)^2)^2 around the metaball centres thresholded at one ball's value at
+   d = R, shaded from the field's gradient;
+4. GGUI (``ti.ui.Window(show_window=False)``) draws that image as one textured quad
+   (``canvas.set_image``) and reads its frame back, (W, H, 4) floats with y up, which
+   ``to_rgb8`` transposes and flips into an (H, W, 3) uint8 image; numpy stamps the
+   time and swimming speed with a built-in 5 x 7 bitmap font.
+Painting in Taichi rather than as 100k GGUI circles keeps lavapipe's rasteriser to a
+single quad: at 1280 x 720 the software rasteriser's circles alone took longer than
+the whole frame now does. ``video`` writes the frames.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from ..errors import ConfigError
+from ..physics.domain import Box
+from ..physics.model import Simulation
+from ..setup.kinds import BODY, FLUID
+
+BACKGROUND = (0.06, 0.07, 0.10)
+WALL_COLOUR = (0.55, 0.55, 0.58)
+SNAKE_COLOUR = np.array([0.93, 0.62, 0.18])
+ISO = 0.5625  # (1 - (1/2)^2)^2: one metaball's falloff at d = R
+
+
+@dataclass(frozen=True)
+class View:
+    """An orthographic 2D camera: world rectangle [lower, upper] fitted into the image."""
+
+    lower: tuple[float, float]
+    upper: tuple[float, float]
+    width: int
+    height: int
+
+    @property
+    def scale(self) -> float:
+        """Pixels per metre."""
+        return min(
+            self.width / (self.upper[0] - self.lower[0]),
+            self.height / (self.upper[1] - self.lower[1]),
+        )
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """World point at pixel (0, 0) (bottom-left), centring the rectangle."""
+        s = self.scale
+        cx = 0.5 * (self.lower[0] + self.upper[0]) - 0.5 * self.width / s
+        cy = 0.5 * (self.lower[1] + self.upper[1]) - 0.5 * self.height / s
+        return cx, cy
+
+
+def colormap_table(name: str, n: int = 256) -> np.ndarray:
+    """(n, 3) RGB samples of a matplotlib colormap."""
+    import matplotlib
+
+    try:
+        cmap = matplotlib.colormaps[name]
+    except KeyError:
+        raise ConfigError(
+            "render",
+            "render.colormap",
+            f"got {name!r}; allowed: a matplotlib colormap such as viridis, magma, coolwarm",
+        ) from None
+    return cmap(np.linspace(0, 1, n))[:, :3].astype(np.float32)
+
+
+def colour_range(sim: Simulation) -> tuple[float, float]:
+    """The configured range, or a fixed one derived from the scene's scales."""
+    lo, hi = sim.scene.render.range
+    if hi > lo:
+        return lo, hi
+    der, mode = sim.der, sim.scene.render.color_by
+    u = sim.scene.sph.reference_speed
+    if mode == "speed":
+        return 0.0, u
+    if mode == "pressure":
+        g = float(np.linalg.norm(sim.scene.sph.gravity))
+        depth = sim.scene.domain.upper[1] - sim.scene.domain.lower[1]
+        p = max(der.rho0 * g * depth, der.rho0 * u * u)
+        return -0.5 * p, p
+    w = u / (0.5 * (sim.scene.domain.upper[1] - sim.scene.domain.lower[1]))
+    return -4.0 * w, 4.0 * w
+
+
+@ti.data_oriented
+class Painter:
+    """Taichi kernels that paint a frame: particle discs, walls and the metaball snake.
+
+    It reads the simulation through its public API alone (``load``: positions,
+    kinds and the colour quantity in pid order, the metaballs' centres and radii),
+    into fields of its own.
+    """
+
+    def __init__(self, sim: Simulation, view: View, lines: list[tuple[float, ...]]) -> None:
+        """``lines``: axis-aligned segments (x0, y0, x1, y1) in pixels, drawn over the
+        particles."""
+        cfg = sim.scene.render
+        self.dim, self.n = sim.dim, sim.n_particles
+        n = self.n
+        self.x = ti.Vector.field(self.dim, ti.f32, n)  # positions, by pid, m
+        self.v = ti.Vector.field(self.dim, ti.f32, n)  # velocities (colour by speed), m/s
+        self.q = ti.field(ti.f32, n)  # pressure, Pa, or vorticity, 1/s (by pid)
+        self.kind = ti.field(ti.i32, n)  # particle kinds, by pid
+        self.col = ti.Vector.field(3, ti.f32, n)  # RGB of each particle, by pid
+        lut = colormap_table(cfg.colormap)
+        self.lut = ti.Vector.field(3, ti.f32, len(lut))
+        self.lut.from_numpy(lut)
+        self.n_lut = len(lut)
+        self.lo, self.hi = colour_range(sim)
+        self.mode = ("speed", "pressure", "vorticity").index(cfg.color_by)
+        self.origin, self.scale = view.origin, view.scale
+        self.W, self.H = view.width, view.height
+        # disc radius in pixels; at least half a pixel diagonal, so that every particle
+        # covers the pixel it sits in
+        self.r_px = max(0.5 * sim.der.dx * view.scale * cfg.particle_scale, 0.7072)
+        self.line_half = max(0.002 * view.height, 0.5)  # half line width, px
+        self.lines = tuple(lines)
+        self.top = ti.field(ti.i32, (view.width, view.height))  # pid on top at each pixel
+        # RGBA8, y up: the format of GGUI's canvas, so set_image copies without converting
+        self.image = ti.Vector.field(4, ti.u8, (view.width, view.height))
+        balls = sim.metaballs()
+        self.has_balls = len(balls["X"]) > 0
+        self.n_balls = max(len(balls["X"]), 1)
+        self.ball_x = ti.Vector.field(self.dim, ti.f32, self.n_balls)  # centres, m
+        self.ball_r = ti.field(ti.f32, self.n_balls)  # radii, m
+        dom = sim.domain
+        self.box = Box(dom.lower, dom.upper, dom.periodic)  # metaballs' periodic images
+
+    def load(self, sim: Simulation) -> None:
+        """The state to paint, from the simulation's public arrays."""
+        self.x.from_numpy(sim.positions().astype(np.float32))
+        self.kind.from_numpy(sim.kinds().astype(np.int32))
+        if self.mode == 0:
+            self.v.from_numpy(sim.velocities().astype(np.float32))
+        else:
+            q = sim.pressures() if self.mode == 1 else sim.vorticity()
+            self.q.from_numpy(q.astype(np.float32))
+        if self.has_balls:
+            balls = sim.metaballs()
+            self.ball_x.from_numpy(balls["X"].astype(np.float32))
+            self.ball_r.from_numpy(balls["R"].astype(np.float32))
+
+    @ti.kernel
+    def fill(self):
+        """The colour of every fluid and wall particle (bodies are drawn as metaballs)."""
+        for i in range(self.n):
+            c = ti.Vector(WALL_COLOUR)
+            if self.kind[i] == FLUID:
+                q = 0.0
+                if ti.static(self.mode == 0):
+                    q = self.v[i].norm()
+                else:
+                    q = self.q[i]
+                s = ti.math.clamp((q - self.lo) / (self.hi - self.lo), 0.0, 1.0)
+                c = self.lut[ti.cast(s * (self.n_lut - 1), ti.i32)]
+            self.col[i] = c
+
+    @ti.kernel
+    def splat(self):
+        """``top``: the largest pid of the fluid and wall discs covering each pixel."""
+        for px, py in self.top:
+            self.top[px, py] = -1
+        r = self.r_px
+        for i in range(self.n):
+            if self.kind[i] != BODY:
+                x = self.x[i]
+                cx = (x[0] - self.origin[0]) * self.scale  # pixel coordinates, y up
+                cy = (x[1] - self.origin[1]) * self.scale
+                x0 = ti.max(ti.cast(ti.floor(cx - r), ti.i32), 0)
+                x1 = ti.min(ti.cast(ti.floor(cx + r), ti.i32), self.W - 1)
+                y0 = ti.max(ti.cast(ti.floor(cy - r), ti.i32), 0)
+                y1 = ti.min(ti.cast(ti.floor(cy + r), ti.i32), self.H - 1)
+                for px in range(x0, x1 + 1):
+                    for py in range(y0, y1 + 1):
+                        dx, dy = px + 0.5 - cx, py + 0.5 - cy
+                        if dx * dx + dy * dy <= r * r:
+                            ti.atomic_max(self.top[px, py], i)
+
+    @ti.func
+    def _snake(self, px, py):
+        """RGBA of the snake's implicit surface at pixel (px, py) (alpha 0 outside)."""
+        light = ti.Vector([-0.4, 0.5, 0.77]).normalized()
+        w = ti.Vector(
+            [self.origin[0] + (px + 0.5) / self.scale, self.origin[1] + (py + 0.5) / self.scale]
+        )
+        f, gx, gy = 0.0, 0.0, 0.0
+        for k in range(self.n_balls):
+            d = self.box.nearest_image(w - self.ball_x[k])
+            rr = 4.0 * self.ball_r[k] * self.ball_r[k]
+            u = 1.0 - d.norm_sqr() / rr
+            if u > 0.0:
+                f += u * u
+                gx += -4.0 * u * d[0] / rr
+                gy += -4.0 * u * d[1] / rr
+        rgba = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        if f >= ISO:
+            n = ti.Vector([-gx, -gy, 6.0 / (self.scale * self.ball_r[0]) + 1.0]).normalized()
+            shade = 0.35 + 0.65 * ti.max(n.dot(light), 0.0)
+            edge = ti.math.clamp((f - ISO) * 8.0, 0.0, 1.0)
+            rgba = ti.Vector(
+                [
+                    SNAKE_COLOUR[0] * shade,
+                    SNAKE_COLOUR[1] * shade,
+                    SNAKE_COLOUR[2] * shade,
+                    0.6 + 0.4 * edge,
+                ]
+            )
+        return rgba
+
+    @ti.kernel
+    def paint(self, x0: ti.i32, x1: ti.i32, y0: ti.i32, y1: ti.i32):
+        """``image``: background, particle colours, wall lines, then the snake over
+        them, which is sought in the pixel box [x0, x1) x [y0, y1) only."""
+        hw = self.line_half
+        for px, py in self.image:
+            pid = self.top[px, py]
+            rgb = ti.Vector(BACKGROUND)
+            if pid >= 0:
+                rgb = self.col[pid]
+            cx, cy = px + 0.5, py + 0.5
+            for seg in ti.static(self.lines):
+                sx0, sy0, sx1, sy1 = seg
+                if sx0 - hw <= cx <= sx1 + hw and sy0 - hw <= cy <= sy1 + hw:
+                    rgb = ti.Vector(WALL_COLOUR)
+            if ti.static(self.has_balls):
+                if x0 <= px < x1 and y0 <= py < y1:
+                    s = self._snake(px, py)
+                    rgb = rgb * (1.0 - s[3]) + ti.Vector([s[0], s[1], s[2]]) * s[3]
+            level = ti.math.clamp(rgb, 0.0, 1.0) * 255.0 + 0.5
+            self.image[px, py] = ti.Vector([level[0], level[1], level[2], 255.0]).cast(ti.u8)
+
+    def to_rgb8(self, buf: np.ndarray, out: np.ndarray) -> None:
+        """GGUI's (W, H, 4) y-up float buffer into an (H, W, 3) uint8 image, row 0 on top."""
+        # flat views: the kernel computes each index itself, which LLVM keeps cheaper
+        # than a 3-D ndarray's strided indexing
+        self._to_rgb8(np.ascontiguousarray(buf).reshape(-1), out.reshape(-1))
+
+    @ti.kernel
+    def _to_rgb8(
+        self,
+        buf: ti.types.ndarray(dtype=ti.f32, ndim=1),
+        out: ti.types.ndarray(dtype=ti.u8, ndim=1),
+    ):
+        for px, py in ti.ndrange(self.W, self.H):
+            src = (px * self.H + py) * 4
+            dst = ((self.H - 1 - py) * self.W + px) * 3
+            for c in ti.static(range(3)):
+                level = ti.math.clamp(buf[src + c], 0.0, 1.0) * 255.0
+                out[dst + c] = ti.cast(level, ti.u8)

@@ -1,0 +1,71 @@
+"""``snake-taichi validate``: the dam break at several resolutions against Martin & Moyce."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..config import load_scene, resolve_scene
+from ..data import martin_moyce, read_csv
+from .runner import Runner, RunOptions
+from .validation import front_error
+from .writers import new_run_dir, write_json
+
+
+def run_convergence(
+    resolutions: Sequence[int],
+    out: str | Path | None = None,
+    arch: str = "cpu",
+    threads: int = 0,
+    duration: float | None = None,
+) -> int:
+    """Run the dam break at a/N for each N in ``resolutions`` (to ``duration`` s, or
+    the preset's); write the errors (JSON) and one figure; return the exit status."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = resolve_scene("dam_break")
+    base = load_scene(path)
+    a = base.fluid.blocks[0].upper[0] - base.fluid.blocks[0].lower[0]
+    out = new_run_dir("dam_break_convergence", out)
+    extra = [] if duration is None else [f"run.duration={duration!r}"]
+    results = []
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
+    ref = martin_moyce()
+    ax.plot(ref[:, 0], ref[:, 1], "ks", mfc="none", label="Martin & Moyce (1952)")
+    for n in resolutions:
+        scene = load_scene(path, [f"fluid.spacing={a / n!r}", "render.enabled=false", *extra])
+        run_dir = out / f"a_over_{n}"
+        run_dir.mkdir()
+        t0 = time.perf_counter()
+        code = Runner(
+            scene,
+            run_dir,
+            RunOptions(arch=arch, threads=threads, render=False, source=str(path)),
+        ).run()
+        err = front_error(run_dir / "dam_break.csv")
+        err.update(resolution=n, spacing=a / n, wall_s=time.perf_counter() - t0, exit=code)
+        results.append(err)
+        d = read_csv(run_dir / "dam_break.csv")
+        ax.plot(d["T"], d["Z"], label=f"SPH a/dx = {n} (mean |dZ| {err['mean_abs_dZ']:.3f})")
+        print(
+            f"a/dx = {n:4d}: mean |dZ| = {err['mean_abs_dZ']:.3f}, max |dZ| = "
+            f"{err['max_abs_dZ']:.3f}, mean dZ = {err['mean_dZ']:+.3f} ({err['wall_s']:.0f} s)"
+        )
+    ax.set_xlabel("T = t sqrt(2g/a)")
+    ax.set_ylabel("Z = x_front / a")
+    ax.set_xlim(0, 3.5)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "convergence.png")
+    plt.close(fig)
+    write_json(out / "convergence.json", {"scene": str(path), "results": results})
+    print(f"snake-taichi: validate: {out}")
+    return 0 if all(r["exit"] == 0 for r in results) else 3
+
+
+__all__ = ["run_convergence"]

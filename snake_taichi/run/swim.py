@@ -1,0 +1,102 @@
+"""Swimming measurements: per-body thrust rows and the whole-cycle summary.
+
+Summary definitions (written to run.json):
+- window: the whole gait cycles after ``run.settle_cycles`` cycles;
+- ``mean_force_x``: time mean of the fluid force's x component over the window, N;
+- ``mean_speed`` U: centre-of-mass displacement along the head direction over the
+  window, divided by its length, m/s;
+- ``displacement``: centre-of-mass displacement along the head direction, start to end, m;
+- ``stride_length``: U / f in body lengths per cycle;
+- ``tail_amplitude``: half the peak-to-peak transverse excursion of the tail metaball
+  relative to the centre of mass, over the window, m;
+- ``strouhal``: St = f (2 A_tail) / U;
+- ``mean_power``: time mean of sum_i F_i . v_i of the actuation, W;
+- ``reynolds``: Re = U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2))
+  (Monaghan 2005) and L the body length from head rim to tail rim.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..config.derived import Derived
+from ..setup.chain import Chain
+
+THRUST_COLUMNS = ("t", "fx", "fy", "com_x", "com_y", "com_vx", "com_vy", "power")
+SUMMARY_KEYS = (  # what the summary holds (module docstring)
+    "mean_force_x",
+    "mean_speed",
+    "displacement",
+    "stride_length",
+    "tail_amplitude",
+    "strouhal",
+    "mean_power",
+    "reynolds",
+)
+BALL_COLUMNS = ("t", "ball", "x", "y", "vx", "vy", "fluid_fx", "fluid_fy", "act_fx", "act_fy")
+
+
+def chain_slices(chains: list[Chain]) -> list[slice]:
+    """Metaball index range of each chain."""
+    out, k0 = [], 0
+    for ch in chains:
+        out.append(slice(k0, k0 + len(ch.radii)))
+        k0 += len(ch.radii)
+    return out
+
+
+def thrust_row(t: float, mb: dict[str, np.ndarray], sl: slice) -> list[float]:
+    """One thrust.csv row for the chain ``sl``: t, fluid force, COM, COM velocity, power."""
+    m = mb["M"][sl]
+    f = mb["Ff"][sl].sum(axis=0)
+    com = (m[:, None] * mb["X"][sl]).sum(axis=0) / m.sum()
+    vcom = (m[:, None] * mb["V"][sl]).sum(axis=0) / m.sum()
+    power = float(np.sum(mb["Fa"][sl] * mb["V"][sl]))
+    return [t, f[0], f[1], com[0], com[1], vcom[0], vcom[1], power]
+
+
+def summary(
+    thrust: dict[str, np.ndarray],
+    tail: np.ndarray,
+    chain: Chain,
+    der: Derived,
+    settle_cycles: float,
+) -> dict[str, float | None]:
+    """Whole-cycle averages after settling; ``tail`` is (rows, 2) tail positions."""
+    f = chain.body.gait.frequency
+    t = thrust["t"]
+    out: dict[str, float | None] = dict.fromkeys(SUMMARY_KEYS)
+    if len(t) < 2:
+        return out
+    e = chain.tangent
+    com = np.stack([thrust["com_x"], thrust["com_y"]], axis=1)
+    along = com @ e
+    out["displacement"] = float(along[-1] - along[0])
+    if f > 0:
+        t0 = t[0] + settle_cycles / f
+        cycles = math.floor((t[-1] - t0) * f + 1e-9)
+        if cycles < 1:
+            t0, cycles = t[0], math.floor((t[-1] - t[0]) * f + 1e-9)
+        t1 = t0 + cycles / f if cycles >= 1 else t[-1]
+    else:
+        t0, t1 = t[0], t[-1]
+    win = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    if win.sum() < 2:
+        return out
+    tw = t[win]
+    length = chain.length
+    u = float((along[win][-1] - along[win][0]) / (tw[-1] - tw[0]))
+    out["mean_speed"] = u
+    out["mean_force_x"] = float(np.mean(thrust["fx"][win]))
+    out["mean_power"] = float(np.mean(thrust["power"][win]))
+    normal = np.array([-e[1], e[0]])
+    transverse = (tail[win] - com[win]) @ normal
+    amp = 0.5 * float(transverse.max() - transverse.min())
+    out["tail_amplitude"] = amp
+    if f > 0:
+        out["stride_length"] = u / f / length
+        out["strouhal"] = f * 2 * amp / u if u != 0 else None
+    out["reynolds"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
+    return out

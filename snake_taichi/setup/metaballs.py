@@ -1,0 +1,116 @@
+"""Each metaball's constants and initial state, as columns for the solver's fields.
+
+One row per metaball, chains one after another, head first: mass, inertia, radius,
+the gait's phase and amplitude, spring constants, chain neighbours, the pid ranges
+of its boundary particles, and the heading hold's settings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..config.chain import gait_amplitudes, gait_envelope
+from ..config.derived import Derived, spring_constants
+from .chain import Chain
+
+CONTACT_FACTOR = 1.0  # contact stiffness / spring stiffness (physics/bodies/mechanics.py)
+COLUMNS = (
+    "X V M I R phase amplitude gait_omega curving kappa heading_gain heading_target "
+    "turn_cap course_origin heading_lp ramp ks cs kb rest prev next first last "
+    "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi"
+).split()
+
+
+def metaball_columns(
+    chains: list[Chain], der: Derived, owner: np.ndarray, link: np.ndarray
+) -> tuple[dict[str, list], float]:
+    """The columns named in :data:`COLUMNS`, and the springs' and contacts' largest
+    angular frequency (for the stable time step), 1/s."""
+    cols: dict[str, list] = {k: [] for k in COLUMNS}
+    k0, omega_max = 0, 0.0
+    for ch in chains:
+        omega_max = max(omega_max, _chain_rows(ch, k0, der, owner, link, cols))
+        k0 += len(ch.radii)
+    return cols, omega_max
+
+
+def _spring_constants(ch: Chain, der: Derived) -> tuple[float, float]:
+    """The chain's spring stiffness (N/m) and damping (N s/m): given, or the defaults."""
+    b = ch.body
+    ks, cs = spring_constants(ch.mass, b.gait.frequency, der.dt_acoustic)
+    return (b.stiffness if b.stiffness > 0 else ks), (b.damping if b.damping > 0 else cs)
+
+
+def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
+    """The values every metaball of a chain shares (its first metaball is k0)."""
+    b, g = ch.body, ch.body.gait
+    nb, w = len(ch.radii), 2 * math.pi * g.frequency
+    ks, cs = _spring_constants(ch, der)
+    t = ch.tangent
+    fixed_normal = np.array([-t[1], t[0]])
+    curving = g.mode == "curvature"
+    ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
+    return {
+        "M": ch.mass,
+        "gait_omega": w,
+        "curving": int(curving),
+        "heading_gain": g.heading_gain,
+        "heading_target": math.atan2(t[1], t[0]) + g.heading,
+        "turn_cap": 1.0 / ch.length,
+        "course_origin": ch.centres.mean(axis=0),
+        "heading_lp": t,
+        "ramp": ramp,
+        "ks": ks,
+        "cs": cs,
+        "kb": b.bending,
+        "rest": b.spacing,
+        "first": k0,
+        "last": k0 + nb - 1,
+        "internal": int(g.internal and not curving),
+        "follow": int(g.direction == "normal"),
+        "fixed_normal": fixed_normal,
+        "kernel_coupled": int(b.coupling == "kernel"),
+    }
+
+
+def _chain_rows(
+    ch: Chain, k0: int, der: Derived, owner: np.ndarray, link: np.ndarray, cols: dict
+) -> float:
+    """Append one chain's rows (its first metaball is k0); return its largest spring
+    and contact angular frequency, 1/s."""
+    b, g = ch.body, ch.body.gait
+    nb, w = len(ch.radii), 2 * math.pi * g.frequency
+    shared = _chain_constants(ch, k0, der)
+    ks, fixed_normal, curving = shared["ks"], shared["fixed_normal"], shared["curving"]
+    # a joint's angular spring acts on three metaballs, with |grad theta| up to 2 / ds
+    # on the middle one: omega^2 <= kb (1 + 4 + 1) / (M ds^2)
+    omega = max(
+        math.sqrt(2 * CONTACT_FACTOR * ks / ch.mass), math.sqrt(6 * b.bending / ch.mass) / b.spacing
+    )
+    amps = gait_amplitudes(b)
+    curv = g.curvature * gait_envelope(b)
+    for i in range(nb):
+        k = k0 + i
+        theta = -i * g.phase_lag
+        v0 = amps[i] * w * math.cos(theta) if g.start == "velocity" else 0.0
+        disc, skin = np.nonzero(owner == k)[0], np.nonzero(link == k)[0]
+        row = {
+            "X": ch.centres[i],
+            "V": v0 * fixed_normal,
+            "I": 0.5 * ch.mass * ch.radii[i] ** 2,
+            "R": ch.radii[i],
+            "phase": theta,
+            "amplitude": 0.0 if curving else amps[i],
+            "kappa": curv[i] if curving else 0.0,
+            "prev": k - 1 if i > 0 else -1,
+            "next": k + 1 if i < nb - 1 else -1,
+            "disc_lo": int(disc[0]) if len(disc) else 0,
+            "disc_hi": int(disc[-1]) + 1 if len(disc) else 0,
+            "skin_lo": int(skin[0]) if len(skin) else 0,
+            "skin_hi": int(skin[-1]) + 1 if len(skin) else 0,
+        }
+        for name in COLUMNS:
+            cols[name].append(row[name] if name in row else shared[name])
+    return omega

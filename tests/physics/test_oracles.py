@@ -1,0 +1,156 @@
+"""One term at a time against its formula, written out by hand on a few particles:
+delta-SPH's density diffusion, the Adami wall state and the Akinci boundary force."""
+
+import dataclasses
+import math
+
+import numpy as np
+from conftest import scene_from
+from test_fluid import cubic_grad, cubic_w, isolated_block
+
+from snake_taichi.physics.model import Simulation
+from snake_taichi.setup.kinds import BODY, FLUID, WALL
+
+ETA = 0.1  # eta = 0.1 h regularises 1 / r^2 (Monaghan 1992), as physics/fluid.py
+
+
+def _by_pid(sim: Simulation, key: str) -> np.ndarray:
+    """A sorted-order state array (``ps_<key>``) in original-id order."""
+    state = sim.get_state()
+    out = np.empty_like(state[f"ps_{key}"])
+    out[state["ps_pid"]] = state[f"ps_{key}"]
+    return out
+
+
+def test_delta_sph_diffusion_is_molteni_and_colagrossi() -> None:
+    """At rest, the continuity equation's rate is delta-SPH's term alone (Molteni &
+    Colagrossi 2009, eq. 8): D_i = delta h c0 sum_j psi_ij . grad_i W_ij m_j / rho_j,
+    psi_ij = 2 (rho_j - rho_i) (x_j - x_i) / (r^2 + eta^2)."""
+    scene = isolated_block(0.0, 0.0, density="continuity")
+    scene = dataclasses.replace(scene, sph=dataclasses.replace(scene.sph, delta=0.1))
+    sim = Simulation(scene)
+    rng = np.random.default_rng(3)
+    pid = sim.ps.pid.to_numpy()
+    x = sim.positions() + rng.uniform(-0.02, 0.02, size=(4, 2))
+    rho = sim.der.rho0 * (1.0 + rng.uniform(-0.02, 0.02, size=4))
+    sim.ps.x.from_numpy(x[pid].astype(np.float32))
+    sim.ps.rho.from_numpy(rho[pid].astype(np.float32))
+    sim._refresh(0.0)
+    der = sim.der
+    x, rho = x.astype(np.float32).astype(float), rho.astype(np.float32).astype(float)
+    want = np.zeros(4)
+    for i in range(4):
+        for j in range(4):
+            if i != j:
+                xji = x[j] - x[i]
+                psi = 2.0 * (rho[j] - rho[i]) * xji / (xji @ xji + (ETA * der.h) ** 2)
+                g = cubic_grad(x[i] - x[j], der.h)
+                want[i] += 0.1 * der.h * der.c0 * (psi @ g) * der.mass / rho[j]
+    got = _by_pid(sim, "drho")
+    assert np.abs(want).max() > 1.0  # kg/m^2/s: a 2% density step diffuses visibly
+    assert np.allclose(got, want, rtol=1e-4, atol=1e-4 * np.abs(want).max())
+
+
+def _walled_box(alpha: float = 0.0) -> Simulation:
+    data = {
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [0.12, 0.2],
+            "walls": {"x_min": "particles", "x_max": "particles", "y_min": "particles"},
+        },
+        "fluid": {
+            "spacing": 0.02,
+            "fill_domain": False,
+            "blocks": [{"lower": [0.0, 0.0], "upper": [0.12, 0.12]}],
+        },
+        "sph": {
+            "reference_speed": 1.0,
+            "alpha": alpha,
+            "gravity": [0.0, -9.81],
+            "density": "continuity",
+            "clamp_negative_pressure": False,
+        },
+        "render": {"enabled": False},
+    }
+    return Simulation(scene_from(data))
+
+
+def test_adami_wall_state() -> None:
+    """Each wall particle's pressure and velocity from its fluid neighbours (Adami,
+    Hu & Adams 2012, eqs. 22 and 27): p_w = sum_f (p_f + rho_f g . (x_w - x_f)) W_wf /
+    sum_f W_wf, and v_w = 2 v_wall - sum_f v_f W_wf / sum_f W_wf with v_wall = 0."""
+    sim = _walled_box()
+    rng = np.random.default_rng(8)
+    kind = sim.kinds()
+    fluid, wall = kind == FLUID, kind == WALL
+    pid = sim.ps.pid.to_numpy()
+    v = np.where(fluid[:, None], rng.normal(0.0, 0.3, size=(len(kind), 2)), 0.0)
+    sim.ps.v.from_numpy(v[pid].astype(np.float32))
+    sim._refresh(0.0)
+    x, p, rho = sim.positions().astype(float), sim.pressures(), sim.densities()
+    g = np.array([0.0, -9.81])
+    v32 = v.astype(np.float32).astype(float)
+    vw = _by_pid(sim, "vw")
+    checked = 0
+    for w in np.flatnonzero(wall):
+        wf = cubic_w(np.linalg.norm(x[w] - x[fluid], axis=1), sim.der.h)
+        if wf.sum() == 0.0:
+            assert p[w] == 0.0 and np.all(vw[w] == 0.0)
+            continue
+        want_p = np.sum((p[fluid] + rho[fluid] * ((x[w] - x[fluid]) @ g)) * wf) / wf.sum()
+        want_v = -(v32[fluid] * wf[:, None]).sum(axis=0) / wf.sum()
+        assert math.isclose(p[w], want_p, rel_tol=1e-4, abs_tol=1e-5 * sim.der.p0)
+        assert np.allclose(vw[w], want_v, rtol=1e-4, atol=1e-5)
+        checked += 1
+    assert checked >= 10  # the first layer and more see fluid
+
+
+def _disc_in_fluid() -> Simulation:
+    data = {
+        "domain": {"lower": [0.0, 0.0], "upper": [1.0, 1.0]},
+        "fluid": {"spacing": 0.05},
+        "sph": {"reference_speed": 1.0, "alpha": 0.0},
+        "bodies": [
+            {
+                "count": 1,
+                "radius": [0.15],
+                "mass": 50.0,
+                "head": [0.5, 0.5],
+                "coupling": "boundary",
+                "gait": {"amplitude": 0.0},
+            }
+        ],
+        "render": {"enabled": False},
+    }
+    return Simulation(scene_from(data))
+
+
+def test_akinci_boundary_force() -> None:
+    """A boundary particle b pushes fluid particle i with a_i = -m_b (2 p_i / rho_i^2)
+    grad_i W_ib, its pressure and density mirrored from i (Akinci et al. 2012, eq. 10,
+    with m_b = rho0 V_b), and takes the reaction f_b = -sum_i m_i a_i (no viscosity)."""
+    sim = _disc_in_fluid()
+    rng = np.random.default_rng(9)
+    kind = sim.kinds()
+    fluid, body = kind == FLUID, kind == BODY
+    pid = sim.ps.pid.to_numpy()
+    x = sim.positions()
+    x[fluid] += rng.uniform(-0.1, 0.1, size=(fluid.sum(), 2)) * 0.05  # non-uniform pressure
+    sim.ps.x.from_numpy(x[pid].astype(np.float32))
+    sim._refresh(0.0)
+    x, p, rho, m = sim.positions().astype(float), sim.pressures(), sim.densities(), sim.masses()
+    fb = _by_pid(sim, "fb")
+    near = 0
+    for b in np.flatnonzero(body):
+        rib = x[fluid] - x[b]
+        r = np.linalg.norm(rib, axis=1)
+        close = r < 2.0 * sim.der.h
+        want = np.zeros(2)
+        for k in np.flatnonzero(close):
+            i = np.flatnonzero(fluid)[k]
+            a_i = -m[b] * 2.0 * max(p[i], 0.0) / rho[i] ** 2 * cubic_grad(rib[k], sim.der.h)
+            want -= m[i] * a_i
+        scale = np.abs(fb[body]).max()
+        assert np.allclose(fb[b], want, rtol=1e-3, atol=1e-4 * scale)
+        near += bool(close.any())
+    assert near >= 20 and np.abs(fb[body]).max() > 0.0

@@ -1,0 +1,77 @@
+"""The swimming summary of run.json, on a synthetic trajectory with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import preset
+
+from snake_taichi.config import derive
+from snake_taichi.run.swim import summary
+from snake_taichi.setup.chain import make_chain
+
+
+def _trajectory(u: float, amp: float, f: float, cycles: int, settle: float, fps: int = 200):
+    """A swimmer whose centre of mass moves at U along +x with a small heave, whose
+    tail swings +-amp about it, with thrust F0 + F1 sin(2 pi f t) and power P0 (1 +
+    cos(2 pi f t))."""
+    t = np.arange(int((cycles + settle) * fps) + 1) / (fps * f)
+    phase = 2 * math.pi * f * t
+    com_x, com_y = 0.3 + u * t, 0.5 + 0.001 * np.sin(phase)
+    thrust = {
+        "t": t,
+        "fx": 2.0 + 5.0 * np.sin(phase),
+        "fy": np.cos(phase),
+        "com_x": com_x,
+        "com_y": com_y,
+        "com_vx": np.full_like(t, u),
+        "com_vy": 0.001 * 2 * math.pi * f * np.cos(phase),
+        "power": 3.0 * (1 + np.cos(phase)),
+    }
+    tail = np.stack([com_x - 0.4, com_y + amp * np.sin(phase - 1.0)], axis=1)
+    return thrust, tail
+
+
+def test_summary_of_a_known_swimmer() -> None:
+    scene = preset("sea_snake")
+    der = derive(scene)
+    chain = make_chain(scene.bodies[0], der.mass)
+    u, amp, f, settle = 0.25, 0.06, scene.bodies[0].gait.frequency, 2.0
+    thrust, tail = _trajectory(u, amp, f, cycles=5, settle=settle)
+    s = summary(thrust, tail, chain, der, settle_cycles=settle)
+    length = chain.length
+    assert s["mean_speed"] == pytest.approx(u, rel=1e-12)
+    assert s["displacement"] == pytest.approx(u * thrust["t"][-1], rel=1e-12)
+    # sampled at 200 per cycle, the peak of sin is found to (1 - cos(pi / 200)) = 1.2e-4
+    assert s["tail_amplitude"] == pytest.approx(amp, rel=2e-4)
+    assert s["strouhal"] == pytest.approx(2 * f * amp / u, rel=2e-4)
+    assert s["stride_length"] == pytest.approx(u / f / length, rel=1e-12)
+    assert s["mean_force_x"] == pytest.approx(2.0, abs=1e-9)  # whole cycles: F1 averages out
+    # the window's rows include both ends: cos = 1 counted twice among 1001 rows
+    assert s["mean_power"] == pytest.approx(3.0, abs=3.0 / 1000)
+    assert s["reynolds"] == pytest.approx(u * length / der.nu_eff, rel=1e-12)
+
+
+def test_summary_drops_the_settling_cycles() -> None:
+    """A swimmer that starts at rest and swims at U after two cycles: the window
+    after ``settle_cycles`` sees U, the whole run less."""
+    scene = preset("sea_snake")
+    der = derive(scene)
+    chain = make_chain(scene.bodies[0], der.mass)
+    f = scene.bodies[0].gait.frequency
+    thrust, tail = _trajectory(0.2, 0.05, f, cycles=4, settle=2.0)
+    t = thrust["t"]
+    thrust["com_x"] = np.where(t < 2.0 / f, 0.3, 0.3 + 0.2 * (t - 2.0 / f))
+    settled = summary(thrust, tail, chain, der, settle_cycles=2.0)
+    whole = summary(thrust, tail, chain, der, settle_cycles=0.0)
+    assert settled["mean_speed"] == pytest.approx(0.2, rel=1e-12)
+    assert whole["mean_speed"] == pytest.approx(0.2 * 4 / 6, rel=1e-12)
+
+
+def test_summary_of_a_swimmer_that_does_not_move() -> None:
+    scene = preset("sea_snake")
+    der = derive(scene)
+    chain = make_chain(scene.bodies[0], der.mass)
+    thrust, tail = _trajectory(0.0, 0.05, 1.0, cycles=3, settle=1.0)
+    s = summary(thrust, tail, chain, der, settle_cycles=1.0)
+    assert s["mean_speed"] == 0.0 and s["strouhal"] is None and s["reynolds"] == 0.0

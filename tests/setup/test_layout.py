@@ -1,0 +1,84 @@
+"""The initial layout's geometry: Akinci volumes, the skin between metaballs, counts."""
+
+import numpy as np
+import pytest
+from conftest import preset
+
+from snake_taichi.config.derived import derive
+from snake_taichi.setup.boundary import akinci_volumes, skin_offsets
+from snake_taichi.setup.kernel_shapes import sigma
+from snake_taichi.setup.kinds import BODY, FLUID, WALL
+from snake_taichi.setup.lattice import lattice, shell_lattice
+from snake_taichi.setup.layout import build_layout, estimate_counts
+
+
+@pytest.mark.parametrize("kernel", ["cubic", "wendland"])
+@pytest.mark.parametrize("block", [1 << 21, 500])
+def test_akinci_volumes_match_all_pairs(kernel: str, block: int) -> None:
+    # The cell search must find every pair within the support 2h, once: compare with
+    # the sum over all pairs. 0.2 m / 2h ~ 8 cells a side, so most pairs cross cells;
+    # a block of 500 pairs splits the pairs of each of the two ranges into dozens.
+    rng = np.random.default_rng(3)
+    h = 0.013
+    pts = rng.uniform(0.0, 0.2, size=(700, 2))
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2) / h
+    if kernel == "cubic":
+        f = np.where(d < 1, 1 - 1.5 * d**2 + 0.75 * d**3, np.where(d < 2, 0.25 * (2 - d) ** 3, 0))
+    else:
+        f = np.clip(1 - 0.5 * d, 0, None) ** 4 * (1 + 2 * d)
+    want = 1.0 / (sigma(kernel, 2) / h**2 * f.sum(axis=1))
+    got = akinci_volumes(pts, kernel, h, block=block)
+    assert np.allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "lower, upper, inner_lower, inner_upper",
+    [
+        ((-0.03, -0.03), (0.37, 0.14), (0.0, 0.0), (0.34, 0.14)),  # the dam break's: no top
+        ((-0.03, -0.03), (0.37, 0.17), (0.0, 0.0), (0.34, 0.14)),  # walls all round
+        ((0.0, -0.03), (3.0, 1.23), (0.0, 0.0), (3.0, 1.2)),  # periodic along x
+        ((-0.02, -0.02, -0.02), (0.2, 0.1, 0.12), (0.0, 0.0, 0.0), (0.18, 0.1, 0.1)),  # 3D
+        ((0.0, 0.0), (0.1, 0.1), (-1.0, -1.0), (1.0, 1.0)),  # no shell at all
+    ],
+)
+def test_shell_lattice_is_the_lattice_outside_the_box(
+    lower: tuple, upper: tuple, inner_lower: tuple, inner_upper: tuple
+) -> None:
+    # the same points in the same order as filtering the whole lattice
+    dx = 0.01
+    every = lattice(lower, upper, dx)
+    inside = np.all((every > inner_lower) & (every < inner_upper), axis=1)
+    got = shell_lattice(lower, upper, inner_lower, inner_upper, dx)
+    assert got.shape == every[~inside].shape and np.array_equal(got, every[~inside])
+
+
+def test_skin_fills_the_crevices_only() -> None:
+    # Discs of radius 0.04 m, 0.082 m apart; samples dx/2 = 0.005 m apart to one
+    # support (0.026 m) below the hull. Every sample lies inside the hull, outside both
+    # discs and on both flanks. The crevices' area (2 x 0.43 R^2 at contact; they
+    # narrow fast, so one support deep holds nearly all of it) at dx/2 spacing holds
+    # about 2 x 6.9e-4 / 2.5e-5 ~ 55 samples (54 are made).
+    ra = rb = 0.04
+    length, dx = 0.082, 0.005
+    sq = skin_offsets(ra, rb, length, dx, 0.026)
+    s, q = sq[:, 0] * length, sq[:, 1]
+    assert np.all((sq[:, 0] > 0) & (sq[:, 0] < 1))
+    assert np.all(np.abs(q) < ra)  # inside the hull
+    assert np.all(np.hypot(s, q) >= ra) and np.all(np.hypot(s - length, q) >= rb)
+    assert np.sum(q > 0) == np.sum(q < 0)  # both flanks alike
+    assert 45 < len(sq) < 65
+
+
+@pytest.mark.parametrize("skin", [False, True])
+def test_count_estimate_matches_the_layout(skin: bool) -> None:
+    # `snake-taichi check` and the memory guard size a run from estimate_counts,
+    # before any array exists. Discs are estimated by area (pi R^2 / (dx/2)^2, a few
+    # % above the rings actually laid), fluid without the body's hole (0.5 m^2 of
+    # 3.6), and the skin exactly: each kind within 10% of the layout.
+    scene = preset("sea_snake_hd", bodies__0__skin=skin)
+    lay = build_layout(scene, derive(scene))
+    est = estimate_counts(scene)
+    for kind, name in ((FLUID, "fluid"), (WALL, "wall"), (BODY, "body")):
+        assert est[name] == pytest.approx(int(np.sum(lay.kind == kind)), rel=0.1)
+    bare = estimate_counts(preset("sea_snake_hd", bodies__0__skin=False))["body"]
+    assert est["body"] - bare == np.sum(lay.link >= 0)  # the skin, exactly (0 without)

@@ -1,0 +1,110 @@
+"""Every preset runs at its own resolution; a 3D fluid steps; the commands that list
+presets and validate against data work."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import SCENES, assert_same_particles, scene_from
+
+from snake_taichi import load_scene
+from snake_taichi.apps.cli import main
+from snake_taichi.config.presets import preset_names
+from snake_taichi.physics.model import Simulation
+from snake_taichi.setup.kinds import FLUID
+
+PRESETS = sorted(p.stem for p in SCENES.glob("*.toml"))
+
+
+def test_every_preset_is_listed() -> None:
+    assert set(PRESETS) <= set(preset_names())
+    assert {"sea_snake", "sea_snake_hd", "dam_break", "fluid_box"} <= set(PRESETS)
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_preset_steps_at_its_own_resolution(name: str) -> None:
+    scene = load_scene(name)
+    sim = Simulation(scene)
+    x0, n0, kind0, mass0 = sim.positions(), sim.n_particles, sim.kinds(), sim.masses()
+    for _ in range(5):
+        sim.step()
+        sim.check()
+    assert sim.steps == 5 and sim.t > 0.0
+    assert np.all(np.isfinite(sim.positions())) and sim.n_particles == n0
+    # every fluid particle moved less than a spacing in five steps (CFL <= 0.25 each)
+    moved = np.linalg.norm(sim.positions() - x0, axis=1)[sim.kinds() == FLUID]
+    if len(moved):
+        assert moved.max() < scene.fluid.spacing
+    assert_same_particles(sim, kind0, mass0)
+
+
+def _box_3d(n: int = 10, dx: float = 0.05) -> dict:
+    return {
+        "scene": {"name": "box_3d"},
+        "domain": {
+            "lower": [0.0, 0.0, 0.0],
+            "upper": [n * dx] * 3,
+            "walls": {
+                **{w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+                "z_min": "particles",
+                "z_max": "reflect",
+            },
+        },
+        "fluid": {
+            "spacing": dx,
+            "fill_domain": False,
+            "blocks": [{"lower": [0.0, 0.0, 0.0], "upper": [n * dx, n * dx, 0.75 * n * dx]}],
+        },
+        "sph": {"reference_speed": 1.0, "gravity": [0.0, 0.0, -9.81], "density": "continuity"},
+        "run": {"duration": 0.05},
+        "render": {"enabled": False},
+    }
+
+
+def test_3d_water_layer_under_gravity_stays_at_rest() -> None:
+    """A periodic 3D layer of depth H on an SPH floor starts hydrostatic and stays so.
+
+    Oracles: it does not fall (free fall would sink its mean height by g t^2 / 2, 1.6
+    spacings in these 80 steps); a start-up imbalance of at most the whole head
+    rho0 g H drives acoustic velocities under g H / c0 (Delta p = rho0 c0 v); and
+    the layer is laterally uniform, so horizontal velocities stay at round-off.
+    """
+    scene = scene_from(_box_3d())
+    sim = Simulation(scene)
+    assert sim.dim == 3 and sim.n_fluid == 10 * 10 * 8 and sim.n_wall == 10 * 10 * 3
+    fluid = sim.kinds() == FLUID
+    kind0, mass0 = sim.kinds(), sim.masses()
+    z0 = sim.positions()[fluid, 2].mean()
+    for _ in range(80):
+        sim.step()
+        sim.check()
+    g, depth, c0, dx = 9.81, 0.4, sim.der.c0, scene.fluid.spacing
+    v = sim.velocities()[fluid]
+    x = sim.positions()[fluid]
+    assert abs(x[:, 2].mean() - z0) < 0.05 * dx < 0.5 * g * sim.t**2
+    assert np.abs(v[:, 2]).max() < g * depth / c0
+    assert np.abs(v[:, :2]).max() < 1e-3 * np.abs(v[:, 2]).max()
+    assert x[:, 2].min() > 0.0 and np.all((x[:, :2] >= 0.0) & (x[:, :2] < 0.5))
+    assert_same_particles(sim, kind0, mass0)
+
+
+def test_scenes_command_lists_every_preset_with_its_description(capsys) -> None:
+    assert main(["scenes"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    listed = {line.split()[0]: line for line in out}
+    assert set(PRESETS) <= set(listed)
+    assert "Martin & Moyce" in listed["dam_break"]
+
+
+def test_validate_runs_the_convergence_study(tmp_path, capsys) -> None:
+    out = tmp_path / "conv"
+    code = main(["validate", "--resolutions", "4,6", "--duration", "0.05", "--out", str(out)])
+    assert code == 0
+    data = json.loads((out / "convergence.json").read_text())
+    assert [r["resolution"] for r in data["results"]] == [4, 6]
+    for r in data["results"]:
+        assert r["exit"] == 0 and math.isfinite(r["mean_abs_dZ"])
+        assert (out / f"a_over_{r['resolution']}" / "dam_break.csv").exists()
+    assert (out / "convergence.png").stat().st_size > 1000
+    assert "a/dx =    4" in capsys.readouterr().out
