@@ -123,8 +123,27 @@ class Particles:
             self.where[self._pid[k]] = k
 
     def numpy_by_pid(self, name: str) -> np.ndarray:
-        """Field ``name`` as numpy, in original-id order (stable across reorders)."""
-        arr = getattr(self, name).to_numpy()
-        out = np.empty_like(arr)
-        out[self.pid.to_numpy()] = arr
+        """Field ``name`` as numpy, in original-id order (stable across reorders).
+
+        One kernel writes each particle's value straight into its pid's row: a numpy
+        scatter after ``to_numpy`` cost several times as long.
+        """
+        field, width = getattr(self, name), self.width(name)
+        dtype = np.int32 if field.dtype == ti.i32 else np.float32
+        out = np.empty((self.n, width) if width else (self.n,), dtype=dtype)
+        if width:
+            self._vector_by_pid(field, out, width)
+        else:
+            self._scalar_by_pid(field, out)
         return out
+
+    @ti.kernel
+    def _vector_by_pid(self, field: ti.template(), out: ti.types.ndarray(), width: ti.template()):
+        for i in range(self.n):
+            for d in ti.static(range(width)):
+                out[self.pid[i], d] = field[i][d]
+
+    @ti.kernel
+    def _scalar_by_pid(self, field: ti.template(), out: ti.types.ndarray()):
+        for i in range(self.n):
+            out[self.pid[i]] = field[i]

@@ -138,18 +138,18 @@ class Painter:
         self.ball_r = ti.field(ti.f32, self.n_balls)  # radii, m
         dom = sim.domain
         self.box = Box(dom.lower, dom.upper, dom.periodic)  # metaballs' periodic images
+        self.kind.from_numpy(sim.kinds().astype(np.int32))  # a particle's kind never changes
 
-    def load(self, sim: Simulation) -> None:
-        """The state to paint, from the simulation's public arrays."""
+    def load(self, sim: Simulation, balls: dict[str, np.ndarray]) -> None:
+        """The state to paint, from the simulation's public arrays (``balls``: its
+        :meth:`~snake_taichi.physics.model.Simulation.metaballs` now)."""
         self.x.from_numpy(sim.positions().astype(np.float32))
-        self.kind.from_numpy(sim.kinds().astype(np.int32))
         if self.mode == 0:
             self.v.from_numpy(sim.velocities().astype(np.float32))
         else:
             q = sim.pressures() if self.mode == 1 else sim.vorticity()
             self.q.from_numpy(q.astype(np.float32))
         if self.has_balls:
-            balls = sim.metaballs()
             self.ball_x.from_numpy(balls["X"].astype(np.float32))
             self.ball_r.from_numpy(balls["R"].astype(np.float32))
 

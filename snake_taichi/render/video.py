@@ -105,11 +105,11 @@ class FrameWriter:
         gen.send(None)
         return gen
 
-    def snake_box(self) -> tuple[int, int, int, int]:
+    def snake_box(self, balls: dict[str, np.ndarray]) -> tuple[int, int, int, int]:
         """Pixels (x0, x1, y0, y1) of a box around every metaball's falloff (2R): the
         whole axis where the chain crosses or touches a periodic seam (it then shows at
         both ends); empty without bodies."""
-        balls, dom, v = self.sim.metaballs(), self.sim.domain, self.view
+        dom, v = self.sim.domain, self.view
         if not len(balls["X"]):
             return 0, 0, 0, 0
         x, reach = balls["X"], 2.0 * float(balls["R"].max())
@@ -127,23 +127,25 @@ class FrameWriter:
             box += [min(max(p0, 0), pixels), min(max(p1, 0), pixels)]
         return box[0], box[1], box[2], box[3]
 
-    def draw(self) -> None:
-        """Paint the frame and put it on the GGUI canvas (the live window's whole frame)."""
-        self.painter.load(self.sim)
+    def draw(self) -> dict[str, np.ndarray]:
+        """Paint the frame and put it on the GGUI canvas (the live window's whole
+        frame); returns the metaballs it drew."""
+        balls = self.sim.metaballs()
+        self.painter.load(self.sim, balls)
         self.painter.fill()
         self.painter.splat()
-        self.painter.paint(*self.snake_box())
+        self.painter.paint(*self.snake_box(balls))
         self.canvas.set_image(self.painter.image)
+        return balls
 
     def render(self) -> np.ndarray:
         """The current state as an (H, W, 3) uint8 image, row 0 at the top."""
         sim = self.sim
-        self.draw()
+        mb = self.draw()
         buf = self.window.get_image_buffer_as_numpy()  # (W, H, 4) float, y up
         img = np.empty((self.cfg.height, self.cfg.width, 3), dtype=np.uint8)
         self.painter.to_rgb8(buf, img)
         text = f"t = {sim.t:.2f} s"
-        mb = sim.metaballs()
         if len(mb["M"]):
             m = mb["M"]
             u = float((m[:, None] * mb["V"]).sum(axis=0)[0] / m.sum())

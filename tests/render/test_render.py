@@ -69,7 +69,7 @@ def test_snake_is_drawn_on_both_sides_of_a_periodic_seam(tmp_path) -> None:
     size = {"render__width": 640, "render__height": 64}
     sim = Simulation(preset("sea_snake", bodies__0__head=[1.0, 0.5], **periodic, **size))
     fw = FrameWriter(sim, tmp_path)
-    x0, x1, y0, y1 = fw.snake_box()
+    x0, x1, y0, y1 = fw.snake_box(fw.sim.metaballs())
     assert (x0, x1) == (0, 640) and 0 < y0 < y1 < 64
     img = fw.render() / 255.0
     centres = sim.metaballs()["X"]
@@ -80,7 +80,7 @@ def test_snake_is_drawn_on_both_sides_of_a_periodic_seam(tmp_path) -> None:
     # away from the seam the box is tight around the chain
     sim = Simulation(preset("sea_snake", bodies__0__head=[6.0, 0.5], **periodic, **size))
     fw = FrameWriter(sim, tmp_path)
-    x0, x1, y0, y1 = fw.snake_box()
+    x0, x1, y0, y1 = fw.snake_box(fw.sim.metaballs())
     cols = [pixel_of(fw.view, x, y)[1] for x, y in sim.metaballs()["X"]]
     assert x0 < min(cols) and max(cols) < x1 and x1 - x0 < 0.4 * 640
 
