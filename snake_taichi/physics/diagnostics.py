@@ -52,7 +52,7 @@ class Health:
 
     def __init__(self, der: Derived, ps, fluid, bodies, domain) -> None:
         self.der, self.ps, self.fluid, self.bodies, self.dim = der, ps, fluid, bodies, der.dim
-        self.lower, self.upper, self.modes = domain.lower, domain.upper, domain.modes
+        self.domain = domain
         self.escape_tol = float(der.dx)  # how far outside a face a fluid particle has escaped
         # one vector, so that reading it back is one host access (to_numpy: a kernel launch)
         self._stats = ti.Vector.field(N_STATS, ti.f32, ())
@@ -93,9 +93,9 @@ class Health:
                         amax = ti.max(amax, a.norm())
                         escaped = False
                         for d in ti.static(range(self.dim)):
-                            if ti.static(self.modes[2 * d] != "periodic"):
-                                lo = self.lower[d] - self.escape_tol
-                                hi = self.upper[d] + self.escape_tol
+                            if ti.static(not self.domain.periodic[d]):
+                                lo = self.domain.lower[d] - self.escape_tol
+                                hi = self.domain.upper[d] + self.escape_tol
                                 if ps.x[i][d] < lo or ps.x[i][d] > hi:
                                     escaped = True
                         if escaped:

@@ -35,13 +35,12 @@ class Integrator:
         dom = scene.domain
         self.sponge = dom.sponge.length > 0
         self.sponge_half, self.sponge_rate = 0.5 * dom.sponge.length, 1.0 / dom.sponge.time
-        self.length_x = dom.upper[0] - dom.lower[0]
 
     @ti.func
     def sponge_factor(self, x: ti.f32, centre: ti.f32, dt: ti.f32) -> ti.f32:
         """1 / (1 + dt r(s)): the sponge's damping of a step dt at x, the body's centre at
         ``centre`` (1 outside the band)."""
-        s = self.domain.axis_image(x - centre - 0.5 * self.length_x, 0)
+        s = self.domain.axis_image(x - centre - 0.5 * self.domain.length[0], 0)
         u = ti.max(1.0 - ti.abs(s) / self.sponge_half, 0.0)
         return 1.0 / (1.0 + dt * self.sponge_rate * u * u)
 

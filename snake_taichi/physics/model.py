@@ -82,7 +82,6 @@ class Simulation:
         if self.bodies.has_kernel:
             self.fluid.attach_kernel_bodies(self.bodies)
         self.integrator = Integrator(scene, self.ps, self.domain)
-        self.lower, self.upper, self.modes = self.domain.lower, self.domain.upper, self.domain.modes
         self.health = Health(self.der, self.ps, self.fluid, self.bodies, self.domain)
         self._vorticity = Vorticity(self.ps, self.grid, self.kernel, self.fluid)
         self.t = 0.0

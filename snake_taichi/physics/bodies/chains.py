@@ -50,7 +50,6 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
             scene.fluid.enabled
         )
-        self.has_boundary = any(c.body.coupling == "boundary" for c in chains)
         self.stretch_limit = 0.5  # largest |d - L0| / L0 of a link before a run stops
         self.omega_spring = 0.0
         if self.active:

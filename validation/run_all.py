@@ -1,0 +1,65 @@
+"""``make validate``: the long comparisons with published data, and their table.
+
+Runs, each into a fresh folder under ``renders/validation-<time>/``:
+- the dam break at a/dx = 10, 20, 40 against Martin & Moyce (1952), Table 2 (the
+  surge front Z = x/a against T = t sqrt(2g/a), n^2 = 2), by ``snake-taichi
+  validate``;
+- the hydrostatic tank's pressure profile after 1 s against rho0 g (H - y).
+Then prints the Markdown table that ``validation/README.md`` holds.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from snake_taichi.apps.cli import main as cli
+from snake_taichi.data import read_csv
+from snake_taichi.run.writers import new_run_dir
+
+
+def dam_break(out: Path, resolutions: str) -> list[str]:
+    code = cli(["validate", "--resolutions", resolutions, "--out", str(out)])
+    data = json.loads((out / "convergence.json").read_text())
+    rows = []
+    for r in data["results"]:
+        rows.append(
+            f"| dam-break front, a/dx = {r['resolution']} | mean / max abs dZ = "
+            f"{r['mean_abs_dZ']:.3f} / {r['max_abs_dZ']:.3f}, mean dZ = {r['mean_dZ']:+.3f} "
+            f"over {r['points']} points (T <= 2.5) | {r['wall_s']:.0f} s |"
+        )
+    if code:
+        rows.append(f"| dam break | exit status {code} | |")
+    return rows
+
+
+def hydrostatic(out: Path) -> list[str]:
+    t0 = time.perf_counter()
+    code = cli(["run", "hydrostatic_tank", "--no-render", "--out", str(out)])
+    prof = read_csv(out / "hydrostatic.csv")
+    deep = prof["depth"] > 3 * (prof["depth"].max() / len(prof["depth"]))
+    err = np.abs(prof["p_sph"] - prof["p_exact"])[deep] / prof["p_exact"].max()
+    return [
+        f"| hydrostatic pressure, 1 s | max / mean abs(p - rho0 g (H - y)) = {err.max():.4f} "
+        f"/ {err.mean():.4f} of rho0 g H, below the top 3 rows (exit {code}) | "
+        f"{time.perf_counter() - t0:.0f} s |"
+    ]
+
+
+def main(argv: list[str]) -> int:
+    resolutions = argv[0] if argv else "10,20,40"
+    root = new_run_dir("validation", None)
+    rows = dam_break(root / "dam_break", resolutions) + hydrostatic(root / "hydrostatic")
+    table = "\n".join(["| case | result | wall time |", "|---|---|---|", *rows])
+    (root / "table.md").write_text(table + "\n")
+    print(table)
+    print(f"validation: {root}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
