@@ -139,6 +139,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     from ..config.derived import derive, run_time_estimate
+    from ..run.mach import MACH_LIMIT
     from ..setup.layout import estimate_counts, memory_estimate
 
     scene, path = _scene_from_args(args)
@@ -159,6 +160,11 @@ def cmd_check(args: argparse.Namespace) -> int:
         ("spacing dx", f"{der.dx:g} m"),
         ("smoothing h", f"{der.h:g} m (support {der.support:g} m)"),
         ("sound speed c0", f"{der.c0:g} m/s (P0 = {der.p0:.4g} Pa)"),
+        (
+            "mach number",
+            f"{scene.sph.reference_speed / der.c0:.3g} at sph.reference_speed; a run warns "
+            f"when the fluid passes {MACH_LIMIT:g} c0 = {MACH_LIMIT * der.c0:.3g} m/s for long",
+        ),
         ("viscosity", f"nu = {der.nu:g} m^2/s, artificial {der.nu_art:.3g} m^2/s"),
         (
             "time step",

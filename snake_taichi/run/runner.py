@@ -22,6 +22,7 @@ from ..config import dump_scene
 from ..config.schema import Scene
 from ..data import read_csv
 from . import checkpoint
+from .mach import MachMonitor
 from .schedules import Schedule
 from .swim import BALL_COLUMNS, THRUST_COLUMNS, chain_slices, summary, thrust_row
 from .writers import CsvLog, write_json
@@ -118,6 +119,7 @@ class Runner:
         self.timed_steps = 0
         self.compile_s = 0.0
         self.steps_at_start = self.sim.steps
+        self.mach = MachMonitor(self.sim.der.c0, scene.run.duration)
 
     # ------------------------------------------------------------ outputs
     def _output(self) -> None:
@@ -170,7 +172,7 @@ class Runner:
             "n_fluid": sim.n_fluid,
             "n_wall": sim.n_wall,
             "n_body_particles": sim.n_body_particles,
-            "n_total": sim.ps.n,
+            "n_total": sim.n_particles,
             "steps": sim.steps,
             "sim_time": sim.t,
             "wall_s": self.step_wall,
@@ -178,6 +180,7 @@ class Runner:
             "compile_s": self.compile_s,
             "particle_steps_per_s": rate,
             "status": status,
+            **self.mach.summary(),
             "h": der.h,
             "c0": der.c0,
             "nu_eff": der.nu_eff,
@@ -246,6 +249,9 @@ class Runner:
                         self.step_wall += elapsed
                         self.timed_steps += 1
                     sim.check()
+                    warning = self.mach.update(sim.t, sim.dt, sim.stats.max_speed)
+                    if warning:
+                        print(f"snake-taichi: warning: {warning}", file=sys.stderr)
                     self._write_due()
                     if bar is not None:
                         bar.update(sim.dt)
