@@ -148,7 +148,7 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
             b.update_forces(t)
 
     calls = {  # the step's own kernels, its forces kernel split in three
-        "kick_drift": lambda: sim._drift_kernel(1e-9),
+        "kick_drift": lambda: sim._drift_kernel(1e-9, sim.t),
         "neighbour_grid": sim._rebuild_kernel,
         "density": density,
         "forces": forces,

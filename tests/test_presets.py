@@ -108,3 +108,13 @@ def test_validate_runs_the_convergence_study(tmp_path, capsys) -> None:
         assert (out / f"a_over_{r['resolution']}" / "dam_break.csv").exists()
     assert (out / "convergence.png").stat().st_size > 1000
     assert "a/dx =    4" in capsys.readouterr().out
+
+
+def test_validate_runs_the_towed_cylinder(tmp_path, capsys) -> None:
+    out = tmp_path / "tow"
+    args = ["validate", "--case", "towed_cylinder", "--resolutions", "4", "--duration", "0.4"]
+    assert main([*args, "--out", str(out)]) == 0
+    (r,) = json.loads((out / "towed_cylinder.json").read_text())["results"]
+    assert r["resolution"] == 4 and r["exit"] == 0 and r["reynolds"] == pytest.approx(20.0)
+    assert r["error"] == pytest.approx(r["drag_coefficient"] / 2.05 - 1.0)
+    assert "vs 2.05" in capsys.readouterr().out

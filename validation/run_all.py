@@ -4,7 +4,9 @@ Runs, each into a fresh folder under ``renders/validation-<time>/``:
 - the dam break at a/dx = 10, 20, 40 against Martin & Moyce (1952), Table 2 (the
   surge front Z = x/a against T = t sqrt(2g/a), n^2 = 2), by ``snake-taichi
   validate``;
-- the hydrostatic tank's pressure profile after 1 s against rho0 g (H - y).
+- the hydrostatic tank's pressure profile after 1 s against rho0 g (H - y);
+- the cylinder towed at Re = 20 at D/dx = 10, its drag coefficient against Dennis &
+  Chang (1970), C_D = 2.05.
 Then prints the Markdown table that ``validation/README.md`` holds.
 """
 
@@ -50,10 +52,24 @@ def hydrostatic(out: Path) -> list[str]:
     ]
 
 
+def towed_cylinder(out: Path) -> list[str]:
+    cli(["validate", "--case", "towed_cylinder", "--resolutions", "10", "--out", str(out)])
+    rows = []
+    for r in json.loads((out / "towed_cylinder.json").read_text())["results"]:
+        cd = r["drag_coefficient"]
+        rows.append(
+            f"| towed cylinder, Re = 20, D/dx = {r['resolution']} | C_D = {cd:.3f} against "
+            f"Dennis & Chang's 2.05 ({100 * r['error']:+.1f}%), C_L rms = "
+            f"{r['lift_coefficient_rms']:.3f} | {r['wall_s']:.0f} s |"
+        )
+    return rows
+
+
 def main(argv: list[str]) -> int:
     resolutions = argv[0] if argv else "10,20,40"
     root = new_run_dir("validation", None)
     rows = dam_break(root / "dam_break", resolutions) + hydrostatic(root / "hydrostatic")
+    rows += towed_cylinder(root / "towed_cylinder")
     table = "\n".join(["| case | result | wall time |", "|---|---|---|", *rows])
     (root / "table.md").write_text(table + "\n")
     print(table)

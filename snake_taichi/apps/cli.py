@@ -192,7 +192,7 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from ..run.convergence import run_convergence
+    from ..run.convergence import run_convergence, run_towed_cylinder
 
     try:
         resolutions = [int(v) for v in args.resolutions.split(",")]
@@ -204,7 +204,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             args.resolutions,
             "allowed: whole numbers >= 2, comma separated (particles across the column)",
         )
-    return run_convergence(resolutions, args.out, args.arch, args.threads, args.duration)
+    case = run_convergence if args.case == "dam_break" else run_towed_cylinder
+    return case(resolutions, args.out, args.arch, args.threads, args.duration)
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -258,7 +259,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
     p = sub.add_parser("scenes", help="list the presets")
     p.set_defaults(func=cmd_scenes)
-    p = sub.add_parser("validate", help="dam-break convergence against Martin & Moyce (1952)")
+    p = sub.add_parser("validate", help="a validation case against published data")
+    p.add_argument(
+        "--case",
+        default="dam_break",
+        choices=("dam_break", "towed_cylinder"),
+        help="dam_break: the front vs Martin & Moyce (1952), at a/dx = RESOLUTIONS; "
+        "towed_cylinder: C_D at Re 20 vs Dennis & Chang (1970), at D/dx = RESOLUTIONS",
+    )
     p.add_argument("--out", help="folder for the convergence results")
     p.add_argument("--arch", default="cpu", choices=ARCHES)
     p.add_argument("--threads", type=int, default=0)
@@ -266,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resolutions",
         default="10,20,40",
-        help="particles across the column width a, comma separated",
+        help="particles across the column width a (or the cylinder D), comma separated",
     )
     p.set_defaults(func=cmd_validate)
     return parser

@@ -118,6 +118,7 @@ def _check_sponge(scene: Scene, source: str) -> None:
 def _check_body(scene: Scene, body: Body, key: str, source: str) -> None:
     """A chain's keys, its gait, its metaballs' sizes and its place in the domain."""
     _check_body_keys(scene, body, key, source)
+    _check_motion(scene, body, key, source)
     _check_gait(body, key, source)
     _check_body_geometry(scene, body, key, source)
 
@@ -158,6 +159,42 @@ def _check_body_keys(scene: Scene, body: Body, key: str, source: str) -> None:
             source,
             f"{key}.skin",
             'got true with coupling = "kernel"; allowed: false, or true with coupling = "boundary"',
+        )
+
+
+def _check_motion(scene: Scene, body: Body, key: str, source: str) -> None:
+    """A towed body has its towing keys and no gait; a free body has no towing keys."""
+    g = body.gait
+    towing = any(body.tow_velocity) or body.tow_amplitude > 0 or body.tow_frequency > 0
+    if body.motion == "free":
+        if towing:
+            _fail(
+                source,
+                f"{key}.motion",
+                'got "free" with tow_velocity, tow_amplitude or tow_frequency set; allowed: '
+                '"towed", or no tow keys',
+            )
+        return
+    if len(body.tow_velocity) != scene.dim:
+        _fail(source, f"{key}.tow_velocity", f"allowed: {scene.dim} numbers (the dimension)")
+    if g.amplitude > 0 or g.curvature > 0:
+        _fail(
+            source,
+            f"{key}.gait",
+            'got a gait (amplitude or curvature > 0) with motion = "towed"; allowed: '
+            "gait.amplitude = 0 and gait.curvature = 0 (a towed body does not undulate)",
+        )
+    if (body.tow_amplitude > 0) != (body.tow_frequency > 0):
+        _fail(
+            source,
+            f"{key}.tow_frequency",
+            "allowed: tow_amplitude and tow_frequency both > 0 (an oscillation) or both 0",
+        )
+    if body.tow_amplitude > 0 and not any(body.tow_velocity):
+        _fail(
+            source,
+            f"{key}.tow_velocity",
+            "got zero with tow_amplitude > 0; allowed: a nonzero vector (the in-line axis)",
         )
 
 

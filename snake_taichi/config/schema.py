@@ -173,6 +173,19 @@ class Body:
     bending: float = spec(0.0, unit="N m/rad", ge=0.0, doc="angular spring between links")
     coupling: str = spec("boundary", choices=("boundary", "kernel"), doc="fluid coupling")
     skin: bool = spec(False, doc="boundary particles close the gaps between metaballs")
+    motion: str = spec(
+        "free",
+        choices=("free", "towed"),
+        doc="free: moved by the forces; towed: the motion is prescribed (tow_*), the "
+        "fluid's force on it measured",
+    )
+    tow_velocity: tuple[float, ...] = spec(
+        (0.0, 0.0), unit="m/s", length=(2, 3), doc="towed: the constant towing velocity U"
+    )
+    tow_amplitude: float = spec(
+        0.0, unit="m", ge=0.0, doc="towed: in-line oscillation A sin(2 pi f t) along U"
+    )
+    tow_frequency: float = spec(0.0, unit="Hz", ge=0.0, doc="towed: the oscillation's f")
     gait: Gait = field(default_factory=Gait)
 
 

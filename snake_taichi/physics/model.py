@@ -105,13 +105,13 @@ class Simulation:
     # cache key) transforms the force code, the largest, once at every start rather
     # than twice; the extra launches cost microseconds.
     @ti.kernel
-    def _drift_kernel(self, dt: ti.f32):
+    def _drift_kernel(self, dt: ti.f32, t: ti.f32):
         """Velocity Verlet, steps 1-2: half kick and drift (fluid and metaballs), then
         how far particles have moved since the neighbour lists were built."""
         self.integrator.kick_drift(dt)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
-            self.bodies.drift(dt)
+            self.bodies.drift(dt, t)
             self.bodies.place_particles()
         self.grid.displacement_stage()
 
@@ -172,7 +172,7 @@ class Simulation:
         tm = self.scene.time
         damping = tm.damping > 0 and self.t < tm.damping_until
         damp = 1.0 / (1.0 + dt / tm.damping) if damping else 1.0
-        self._drift_kernel(dt)
+        self._drift_kernel(dt, self.t + dt)
         if self._rebuild_due or self.grid.needs_rebuild():
             self._rebuild()
         self._forces_kernel(self.t + dt, dt)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -69,3 +70,53 @@ def run_convergence(
 
 
 __all__ = ["run_convergence"]
+
+
+# Dennis & Chang (1970), J. Fluid Mech. 42, 471-489, Table 2: the steady drag
+# coefficient of a circular cylinder at Re = U D / nu = 20
+DENNIS_CHANG_CD_RE20 = 2.05
+
+
+def run_towed_cylinder(
+    resolutions: Sequence[int],
+    out: str | Path | None = None,
+    arch: str = "cpu",
+    threads: int = 0,
+    duration: float | None = None,
+) -> int:
+    """Run the towed cylinder at D/dx = N for each N; write C_D against Dennis & Chang
+    (JSON) and return the exit status."""
+    path = resolve_scene("towed_cylinder")
+    base = load_scene(path)
+    diameter = 2.0 * base.bodies[0].radius[0]
+    out = new_run_dir("towed_cylinder_validation", out)
+    extra = [] if duration is None else [f"run.duration={duration!r}"]
+    results = []
+    for n in resolutions:
+        scene = load_scene(
+            path, [f"fluid.spacing={diameter / n!r}", "render.enabled=false", *extra]
+        )
+        run_dir = out / f"d_over_{n}"
+        run_dir.mkdir()
+        t0 = time.perf_counter()
+        opts = RunOptions(arch=arch, threads=threads, render=False, source=str(path))
+        code = Runner(scene, run_dir, opts).run()
+        run = json.loads((run_dir / "run.json").read_text())
+        cd = run.get("drag_coefficient")
+        results.append(
+            {
+                "resolution": n,
+                "exit": code,
+                "drag_coefficient": cd,
+                "lift_coefficient_rms": run.get("lift_coefficient_rms"),
+                "reynolds": run.get("reynolds"),
+                "error": None if cd is None else cd / DENNIS_CHANG_CD_RE20 - 1.0,
+                "wall_s": time.perf_counter() - t0,
+            }
+        )
+        r = results[-1]
+        shown = "none" if cd is None else f"{cd:.3f} ({100 * r['error']:+.1f}% vs 2.05)"
+        print(f"D/dx = {n:4d}: C_D = {shown}, Re = {r['reynolds']} ({r['wall_s']:.0f} s)")
+    write_json(out / "towed_cylinder.json", {"scene": str(path), "results": results})
+    print(f"snake-taichi: validate: {out}")
+    return 0 if all(r["exit"] == 0 for r in results) else 3

@@ -24,7 +24,14 @@ from ..data import read_csv
 from . import checkpoint
 from .mach import MachMonitor
 from .schedules import Schedule
-from .swim import BALL_COLUMNS, THRUST_COLUMNS, chain_slices, summary, thrust_row
+from .swim import (
+    BALL_COLUMNS,
+    THRUST_COLUMNS,
+    chain_slices,
+    summary,
+    thrust_row,
+    towing_summary,
+)
 from .writers import CsvLog, write_json
 
 EXIT_OK, EXIT_FAILED = 0, 3
@@ -206,9 +213,11 @@ class Runner:
             tail = np.stack([balls["x"][sel], balls["y"][sel]], axis=1)
             n = min(len(tail), len(thrust["t"]))
             thrust = {k: v[:n] for k, v in thrust.items()}
-            s = summary(
-                thrust, tail[:n], sim.layout.chains[c], sim.der, self.scene.run.settle_cycles
-            )
+            chain = sim.layout.chains[c]
+            if chain.body.motion == "towed":
+                s = towing_summary(thrust, chain, sim.der)
+            else:
+                s = summary(thrust, tail[:n], chain, sim.der, self.scene.run.settle_cycles)
             if c == 0:
                 out.update(s)
             out.setdefault("bodies", []).append(s)

@@ -13,6 +13,13 @@ Summary definitions (written to run.json):
 - ``mean_power``: time mean of sum_i F_i . v_i of the actuation, W;
 - ``reynolds``: Re = U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2))
   (Monaghan 2005) and L the body length from head rim to tail rim.
+
+A towed body's summary (``towing_summary``) instead: over the last third of the run,
+``drag_coefficient`` C_D = <-F . e_U> / (rho0 U^2 D / 2) and ``lift_coefficient_rms``
+C_L = rms(F . n) / (rho0 U^2 D / 2), with F the fluid's force per unit depth, U the
+towing speed, e_U its direction, n its normal and D the largest metaball's diameter;
+``reynolds`` = U D / nu with the physical viscosity, and ``reynolds_effective`` =
+U D / nu_eff.
 """
 
 from __future__ import annotations
@@ -99,4 +106,27 @@ def summary(
         out["stride_length"] = u / f / length
         out["strouhal"] = f * 2 * amp / u if u != 0 else None
     out["reynolds"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
+    return out
+
+
+TOWING_KEYS = ("drag_coefficient", "lift_coefficient_rms", "reynolds", "reynolds_effective")
+
+
+def towing_summary(thrust: dict[str, np.ndarray], chain: Chain, der: Derived) -> dict:
+    """Drag and lift coefficients of a towed chain over the last third of the run."""
+    out: dict[str, float | None] = dict.fromkeys(TOWING_KEYS)
+    u = np.asarray(chain.body.tow_velocity, dtype=np.float64)
+    speed, t = float(np.linalg.norm(u)), thrust["t"]
+    if speed == 0 or len(t) < 3:
+        return out
+    e = u / speed
+    normal = np.array([-e[1], e[0]])
+    late = t >= t[0] + 2.0 * (t[-1] - t[0]) / 3.0
+    force = np.stack([thrust["fx"][late], thrust["fy"][late]], axis=1)
+    diameter = 2.0 * float(np.max(chain.radii))
+    q = 0.5 * der.rho0 * speed**2 * diameter  # dynamic pressure times D, N/m
+    out["drag_coefficient"] = float(np.mean(-(force @ e)) / q)
+    out["lift_coefficient_rms"] = float(np.sqrt(np.mean((force @ normal) ** 2)) / q)
+    out["reynolds"] = speed * diameter / der.nu if der.nu > 0 else None
+    out["reynolds_effective"] = speed * diameter / der.nu_eff if der.nu_eff > 0 else None
     return out

@@ -19,7 +19,8 @@ CONTACT_FACTOR = 1.0  # contact stiffness / spring stiffness (physics/bodies/mec
 COLUMNS = (
     "X V M I R phase amplitude gait_omega curving kappa heading_gain heading_target "
     "turn_cap course_origin heading_lp ramp ks cs kb rest prev next first last "
-    "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi"
+    "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi "
+    "towed tow_velocity tow_amplitude tow_omega start"
 ).split()
 
 
@@ -72,6 +73,20 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
         "follow": int(g.direction == "normal"),
         "fixed_normal": fixed_normal,
         "kernel_coupled": int(b.coupling == "kernel"),
+        **_tow_constants(b),
+    }
+
+
+def _tow_constants(b) -> dict:
+    """A towed chain's prescribed motion: X(t) = X0 + U t + A sin(w t) e_U."""
+    u = np.asarray(b.tow_velocity if b.motion == "towed" else (0.0, 0.0), dtype=np.float64)
+    speed = float(np.linalg.norm(u))
+    return {
+        "towed": int(b.motion == "towed"),
+        "tow_velocity": u,
+        "tow_amplitude": b.tow_amplitude,
+        "tow_omega": 2 * math.pi * b.tow_frequency,
+        "_tow_axis": u / speed if speed > 0 else np.zeros_like(u),
     }
 
 
@@ -95,10 +110,15 @@ def _chain_rows(
         k = k0 + i
         theta = -i * g.phase_lag
         v0 = amps[i] * w * math.cos(theta) if g.start == "velocity" else 0.0
+        velocity = v0 * fixed_normal
+        if shared["towed"]:  # moving from the start: U + A w e_U at t = 0
+            tow_axis = shared["_tow_axis"]
+            velocity = shared["tow_velocity"] + b.tow_amplitude * shared["tow_omega"] * tow_axis
         disc, skin = np.nonzero(owner == k)[0], np.nonzero(link == k)[0]
         row = {
             "X": ch.centres[i],
-            "V": v0 * fixed_normal,
+            "V": velocity,
+            "start": ch.centres[i],
             "I": 0.5 * ch.mass * ch.radii[i] ** 2,
             "R": ch.radii[i],
             "phase": theta,

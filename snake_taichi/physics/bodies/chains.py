@@ -45,6 +45,7 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.h, self.rho0, self.c0 = der.h, der.rho0, der.c0
         self.alpha, self.nu, self.eta2 = scene.sph.alpha, der.nu, 0.01 * der.h * der.h
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
+        self.has_towed = any(c.body.motion == "towed" for c in chains)
         self._allocate(self.n, self.dim)
         self._surface_table(scene, der)
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
@@ -96,6 +97,10 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.kernel_coupled = i32s()  # 1: kernel coupling, 0: boundary particles
         self.disc_lo, self.disc_hi = i32s(), i32s()  # pid range of its boundary particles
         self.skin_lo, self.skin_hi = i32s(), i32s()  # pid range of the skin of link (k, k+1)
+        self.towed = i32s()  # 1: the motion is prescribed (towing), 0: free
+        self.tow_velocity = f32v()  # towed: the constant velocity U, m/s
+        self.tow_amplitude, self.tow_omega = f32s(), f32s()  # towed: in-line A, m; w, rad/s
+        self.start = f32v()  # the centre at t = 0, m
         self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
 
     def _surface_table(self, scene: Scene, der: Derived) -> None:

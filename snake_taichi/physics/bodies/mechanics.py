@@ -20,16 +20,25 @@ class Mechanics:
 
     @ti.func
     def kick(self, dt):
-        """Half kick: V += F/M dt, omega += tau/I dt."""
+        """Half kick: V += F/M dt, omega += tau/I dt (towed metaballs keep their motion)."""
         for k in range(self.n):
-            self.V[k] += self.F[k] / self.M[k] * dt
-            self.omega[k] += self.tau[k] / self.I[k] * dt
+            if ti.static(self.has_towed):
+                if self.towed[k] == 0:
+                    self.V[k] += self.F[k] / self.M[k] * dt
+                    self.omega[k] += self.tau[k] / self.I[k] * dt
+            else:
+                self.V[k] += self.F[k] / self.M[k] * dt
+                self.omega[k] += self.tau[k] / self.I[k] * dt
 
     @ti.func
-    def drift(self, dt):
-        """Drift the centres and angles; reflecting walls act on each disc's rim."""
+    def drift(self, dt, t):
+        """Drift the centres and angles to time t; reflecting walls act on each disc's
+        rim. A towed metaball is put where its prescribed motion has it at t."""
         for k in range(self.n):
             x, v = self.domain.reflect(self.X[k] + self.V[k] * dt, self.V[k], self.R[k])
+            if ti.static(self.has_towed):
+                if self.towed[k] == 1:
+                    x, v = self._towed_at(k, t)
             self.X[k] = x
             self.V[k] = v
             self.phi[k] += self.omega[k] * dt
@@ -46,6 +55,15 @@ class Mechanics:
                 c = c / (self.last[k] - k + 1) - self.course_origin[k]
                 a = self.heading_target[k]
                 self.course_offset[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
+
+    @ti.func
+    def _towed_at(self, k, t):
+        """Towed metaball k at time t: X0 + U t + A sin(w t) e_U, and its velocity."""
+        u = self.tow_velocity[k]
+        axis = u / ti.max(u.norm(), 1e-30)
+        a, w = self.tow_amplitude[k], self.tow_omega[k]
+        x = self.start[k] + u * t + a * ti.sin(w * t) * axis
+        return x, u + a * w * ti.cos(w * t) * axis
 
     @ti.func
     def _spring(self, k, j, rest):
