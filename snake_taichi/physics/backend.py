@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
+OFFLINE_CACHE_BYTES = 1 << 30  # the offline cache's cap (Taichi's default: 100 MB)
 
 _state: dict[str, object] = {}
 
@@ -27,6 +28,10 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
         default_fp=ti.f32,
         default_ip=ti.i32,
         offline_cache=True,
+        # Taichi's default cap, 100 MB with least-recently-used eviction, is smaller
+        # than the kernels of the presets and the test suite together: they evicted
+        # each other, and every start compiled again
+        offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
         debug=debug,
         log_level=ti.WARN,
     )

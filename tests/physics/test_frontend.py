@@ -121,3 +121,13 @@ def test_switched_off_frontend_leaves_taichi_untouched():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines()[-1].split() == ["False", "True", "False"]
+
+
+def test_offline_cache_is_large_enough_not_to_evict_the_suites_kernels():
+    # at Taichi's default 100 MB (LRU) the presets' and the suite's kernels evicted each
+    # other (the cache held 92 MB and recompiled on every run): the backend raises it
+    from taichi.lang import impl
+
+    backend.init("cpu")
+    assert impl.current_cfg().offline_cache_max_size_of_files == backend.OFFLINE_CACHE_BYTES
+    assert backend.OFFLINE_CACHE_BYTES >= 1 << 30
