@@ -260,6 +260,54 @@ def run_child(
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+# the reference probe (../shared/perf-probe, not part of the product): its two variants
+# as its README runs them, at the bench's sizes and thread counts, in the same run
+PROBE = ROOT.parent / "shared" / "perf-probe" / "wcsph_probe.py"
+PROBE_VARIANTS = {
+    "sortc": ["--variant", "sortc", "--onediv", "--rx", "2", "--ry", "1"],
+    "sort": ["--variant", "sort", "--branchy"],
+}
+
+
+def parse_probe(stdout: str) -> float:
+    """The probe's figure to compare: ``median_blk`` of its RESULT line, particle-steps/s."""
+    line = next(ln for ln in stdout.splitlines() if ln.startswith("RESULT"))
+    field = next(f for f in line.split() if f.startswith("median_blk="))
+    return float(field.split("=", 1)[1])
+
+
+def run_probe(path: Path, variant: str, n: int, threads: int, steps: int = 150) -> dict:
+    """One probe run in a child process: its fluid particle-steps per second."""
+    cmd = [sys.executable, str(path), "--n", str(n), "--steps", str(steps), "--warm", "3"]
+    cmd += [*PROBE_VARIANTS[variant], "--threads", str(threads)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    if out.returncode != 0:
+        raise RuntimeError(f"probe {variant} n={n}: {out.stderr.strip().splitlines()[-1:]}")
+    return {
+        "variant": variant,
+        "n": n,
+        "threads": threads,
+        "particle_steps_per_s": parse_probe(out.stdout),
+    }
+
+
+def probe_markdown(probes: list[dict], rows: list[dict]) -> str:
+    """The probe's rows, each beside the dam break of the same size and thread count."""
+    lines = [
+        "| probe variant | N fluid | threads | Mparticle-steps/s | dam_break / probe |",
+        "|---|---|---|---|---|",
+    ]
+    for p in probes:
+        dams = [r for r in rows if r["case"] == "dam_break" and r["threads"] == p["threads"]]
+        dam = min(dams, key=lambda r: abs(r["n_fluid"] - p["n"]), default=None)
+        ratio = f"{dam['particle_steps_per_s'] / p['particle_steps_per_s']:.2f}" if dam else "-"
+        lines.append(
+            f"| {p['variant']} | {p['n']} | {p['threads']} | "
+            f"{p['particle_steps_per_s'] / 1e6:.2f} | {ratio} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def markdown(rows: list[dict], host: dict[str, Any]) -> str:
     head = (
         "| case | N fluid | threads | Mparticle-steps/s | ms/step | rebuild (every) | density "
@@ -328,7 +376,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     p.add_argument("--quick", action="store_true", help="one tiny size, few steps (CI)")
     p.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    p.add_argument(
+        "--probe",
+        default=None,
+        help="the reference probe's script (default: ../shared/perf-probe/wcsph_probe.py "
+        "when present; not with --quick unless given)",
+    )
+    p.add_argument("--no-probe", action="store_true", help="leave the probe's rows out")
     args = p.parse_args(argv)
+    probe = Path(args.probe) if args.probe else (None if args.quick else PROBE)
+    if args.no_probe or (probe is not None and not probe.exists()):
+        probe = None
     if args.quick:
         args.threads = [1]
     out = Path(args.out)
@@ -340,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as err:
             print(f"bench: {case} at {n} fluid particles: {err.key}: {err.detail}", file=sys.stderr)
             return 2
-    rows = []
+    rows, probes = [], []
     before = reference_ms()
     for case, n in plan:
         blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
@@ -360,6 +418,9 @@ def main(argv: list[str] | None = None) -> int:
             res["cold_compile_s"] = cold["compile_s"]
             res["warm_compile_s"] = res.pop("compile_s")
             rows.append(res)
+            if probe is not None and case == "dam_break":  # the same size, the same minute
+                probe_steps = 20 if args.quick else 150
+                probes += [run_probe(probe, v, n, threads, probe_steps) for v in PROBE_VARIANTS]
             print(
                 f"{case:13s} N={res['n_fluid']:8d} threads={threads}: "
                 f"{res['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
@@ -368,11 +429,12 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True,
             )
     host = machine(before, reference_ms())
-    data = {"rows": rows, "fields": FIELDS, "machine": host}
+    data = {"rows": rows, "probe": probes, "fields": FIELDS, "machine": host}
+    table = markdown(rows, host) + ("\n" + probe_markdown(probes, rows) if probes else "")
     (out / "bench.json").write_text(json.dumps(data, indent=1))
-    (out / "bench.md").write_text(markdown(rows, host))
+    (out / "bench.md").write_text(table)
     plot(rows, out / "scaling.png")
-    print(markdown(rows, host))
+    print(table)
     return 0
 
 

@@ -64,3 +64,18 @@ def test_bench_rejects_a_size_too_coarse_for_the_case(tmp_path) -> None:
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "sea_snake_hd at 1000" in lines[0] and "fluid.spacing" in lines[0]
     assert not (tmp_path / "bench.json").exists()
+
+
+def test_probe_result_line_is_parsed_and_set_beside_the_dam_break() -> None:
+    from bench.__main__ import parse_probe, probe_markdown
+
+    out = (
+        "warmup(3 steps incl. JIT) 2.10s; timed 150 steps in 2.7s\n"
+        "RESULT variant=sortc rx=2 ry=1 f32 Nf=100000 N=104000 fluid_psteps/s: "
+        "mean=5.30e+06 median_blk=5.44e+06 best_blk=5.60e+06 (all-particle best 5.8e+06)\n"
+    )
+    assert parse_probe(out) == 5.44e6
+    probes = [{"variant": "sortc", "n": 100000, "threads": 2, "particle_steps_per_s": 5.44e6}]
+    rows = [{"case": "dam_break", "n_fluid": 100128, "threads": 2, "particle_steps_per_s": 2.72e6}]
+    table = probe_markdown(probes, rows)
+    assert "| sortc | 100000 | 2 | 5.44 | 0.50 |" in table
