@@ -42,7 +42,7 @@ def run_interactive(scene: Scene, arch: str) -> int:
                 if gui.button("reset"):
                     sim = Simulation(scene, arch=arch)
                     live.attach(sim)
-            apply_gait(sim, amp, freq, lag)
+            sim.set_force_gait(amp, freq, lag)
         if not paused:
             for _ in range(STEPS_PER_FRAME):
                 sim.step()
@@ -50,8 +50,3 @@ def run_interactive(scene: Scene, arch: str) -> int:
         live.draw()
         live.window.show()
     return 0
-
-
-def apply_gait(sim: Simulation, amplitude: float, frequency: float, phase_lag: float) -> None:
-    """Change the gait of every chain of a running simulation."""
-    sim.set_force_gait(amplitude, frequency, phase_lag)

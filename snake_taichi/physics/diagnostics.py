@@ -118,42 +118,49 @@ class Health:
 def check_health(
     s: StepStats, step: int, t: float, dt: float, scene: Scene, der: Derived, stretch_limit: float
 ) -> None:
-    """Raise :class:`SimulationError` if the step that gave ``s`` went unstable."""
+    """Raise :class:`SimulationError` if the step that gave ``s`` went unstable (the
+    messages are written only then: this runs after every step)."""
+    fired = (
+        s.non_finite or not math.isfinite(s.max_speed) or not math.isfinite(s.max_accel),
+        s.escaped,
+        s.max_density_ratio > scene.run.max_density_ratio,
+        dt and dt < scene.time.dt_min,
+        s.max_stretch > stretch_limit,
+    )
+    first = next((k for k, f in enumerate(fired) if f), None)
+    if first is not None:
+        raise SimulationError(step, t, *_health_messages(s, dt, scene, der)[first])
+
+
+def _health_messages(s: StepStats, dt: float, scene: Scene, der: Derived) -> list:
+    """(check, hint) of each health check, in :func:`check_health`'s order."""
     ratio, cfl, c0 = s.max_density_ratio, scene.time.cfl, der.c0
-    checks = (
+    return [
         (
-            s.non_finite or not math.isfinite(s.max_speed) or not math.isfinite(s.max_accel),
             f"NaN or inf in {s.non_finite} particles",
             f"The time step is too large for the forces: lower time.cfl (now {cfl}) or "
             f"raise sph.sound_speed (c0 = {c0:g} m/s).",
         ),
         (
-            s.escaped,
             f"{s.escaped} fluid particles left the domain",
             "Particles tunnelled through a wall: lower time.cfl, raise c0, or add wall "
             "layers (domain.walls.layers).",
         ),
         (
-            ratio > scene.run.max_density_ratio,
             f"density ratio rho/rho0 reached {ratio:.3g} (bound {scene.run.max_density_ratio})",
             f"The fluid is compressing: raise c0 (now {c0:g} m/s) or lower time.cfl (now {cfl}).",
         ),
         (
-            dt and dt < scene.time.dt_min,
             f"time step collapsed to {dt:.3g} s (floor {scene.time.dt_min:g} s)",
             "Accelerations are exploding: lower the spring stiffness or the gait "
             "amplitude, or raise c0.",
         ),
         (
-            s.max_stretch > stretch_limit,
             f"a metaball link stretched by {s.max_stretch:.0%}",
             "The springs are too soft for the fluid forces: raise bodies.N.stiffness, or "
             "lower the gait amplitude.",
         ),
-    )
-    for fired, check, hint in checks:
-        if fired:
-            raise SimulationError(step, t, check, hint)
+    ]
 
 
 @ti.data_oriented

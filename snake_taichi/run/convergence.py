@@ -14,6 +14,24 @@ from .validation import front_error
 from .writers import new_run_dir, write_json
 
 
+def _run_at(
+    path: Path, spacing: float, run_dir: Path, arch: str, threads: int, extra: list[str]
+) -> tuple[int, float]:
+    """One validation run of the preset at ``path`` with ``fluid.spacing`` = spacing,
+    without frames, into ``run_dir``: its exit status and wall seconds."""
+    scene = load_scene(path, [f"fluid.spacing={spacing!r}", "render.enabled=false", *extra])
+    run_dir.mkdir()
+    t0 = time.perf_counter()
+    opts = RunOptions(arch=arch, threads=threads, render=False, source=str(path))
+    code = Runner(scene, run_dir, opts).run()
+    return code, time.perf_counter() - t0
+
+
+def _duration(duration: float | None) -> list[str]:
+    """The override that shortens a validation run, if asked for."""
+    return [] if duration is None else [f"run.duration={duration!r}"]
+
+
 def run_convergence(
     resolutions: Sequence[int],
     out: str | Path | None = None,
@@ -32,23 +50,15 @@ def run_convergence(
     base = load_scene(path)
     a = base.fluid.blocks[0].upper[0] - base.fluid.blocks[0].lower[0]
     out = new_run_dir("dam_break_convergence", out)
-    extra = [] if duration is None else [f"run.duration={duration!r}"]
     results = []
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     ref = martin_moyce()
     ax.plot(ref[:, 0], ref[:, 1], "ks", mfc="none", label="Martin & Moyce (1952)")
     for n in resolutions:
-        scene = load_scene(path, [f"fluid.spacing={a / n!r}", "render.enabled=false", *extra])
         run_dir = out / f"a_over_{n}"
-        run_dir.mkdir()
-        t0 = time.perf_counter()
-        code = Runner(
-            scene,
-            run_dir,
-            RunOptions(arch=arch, threads=threads, render=False, source=str(path)),
-        ).run()
+        code, wall_s = _run_at(path, a / n, run_dir, arch, threads, _duration(duration))
         err = front_error(run_dir / "dam_break.csv")
-        err.update(resolution=n, spacing=a / n, wall_s=time.perf_counter() - t0, exit=code)
+        err.update(resolution=n, spacing=a / n, wall_s=wall_s, exit=code)
         results.append(err)
         d = read_csv(run_dir / "dam_break.csv")
         ax.plot(d["T"], d["Z"], label=f"SPH a/dx = {n} (mean |dZ| {err['mean_abs_dZ']:.3f})")
@@ -90,17 +100,10 @@ def run_towed_cylinder(
     base = load_scene(path)
     diameter = 2.0 * base.bodies[0].radius[0]
     out = new_run_dir("towed_cylinder_validation", out)
-    extra = [] if duration is None else [f"run.duration={duration!r}"]
     results = []
     for n in resolutions:
-        scene = load_scene(
-            path, [f"fluid.spacing={diameter / n!r}", "render.enabled=false", *extra]
-        )
         run_dir = out / f"d_over_{n}"
-        run_dir.mkdir()
-        t0 = time.perf_counter()
-        opts = RunOptions(arch=arch, threads=threads, render=False, source=str(path))
-        code = Runner(scene, run_dir, opts).run()
+        code, wall_s = _run_at(path, diameter / n, run_dir, arch, threads, _duration(duration))
         run = json.loads((run_dir / "run.json").read_text())
         cd = run.get("drag_coefficient")
         results.append(
@@ -111,7 +114,7 @@ def run_towed_cylinder(
                 "lift_coefficient_rms": run.get("lift_coefficient_rms"),
                 "reynolds": run.get("reynolds"),
                 "error": None if cd is None else cd / DENNIS_CHANG_CD_RE20 - 1.0,
-                "wall_s": time.perf_counter() - t0,
+                "wall_s": wall_s,
             }
         )
         r = results[-1]

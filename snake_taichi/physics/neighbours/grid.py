@@ -56,11 +56,9 @@ class Grid(CellIndex, CellSort, VerletLists, Traversal, PairSweep):
                     f"periodic axis {a} must be at least {PERIODIC_RADII} list radii long "
                     f"(kernel support plus skin, {PERIODIC_RADII * reach:.4g} m)"
                 )
-        self.lower = tuple(float(v) for v in lower)
-        self.length = tuple(float(upper[a] - lower[a]) for a in range(dim))
+        self.box = Box(lower, upper, periodic)  # the grid's region and its periodic images
+        self.lower, self.length, self.periodic = self.box.lower, self.box.length, self.box.periodic
         self.size = tuple(self.length[a] / self.shape[a] for a in range(dim))
-        self.periodic = tuple(bool(p) for p in periodic)
-        self.box = Box(lower, upper, periodic)  # for the pairs' nearest periodic image
         self.n_rows = 3 ** (dim - 1)  # stencil rows (row_range)
         self.reach2 = float(reach) ** 2
         self.half_skin = 0.5 * skin * support  # displacement that invalidates the lists, m
