@@ -3,6 +3,7 @@ Taichi, small modules, and presets that ship with the package."""
 
 import ast
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -160,8 +161,12 @@ def test_check_and_the_vulkan_probe_load_no_solver(tmp_path) -> None:
 def wheel(tmp_path_factory) -> Path:
     """The wheel that ``pip install .`` would install."""
     out = tmp_path_factory.mktemp("wheel")
+    # from a copy without build/ (a stale build/lib would hide a package left out)
+    src = out / "src"
+    skip = shutil.ignore_patterns("build", ".venv", "renders", ".git", "*.egg-info", "__pycache__")
+    shutil.copytree(ROOT, src, ignore=skip)
     res = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w"] + [str(out), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w"] + [str(out), str(src)],
         capture_output=True,
         text=True,
         timeout=300,
@@ -176,6 +181,8 @@ def test_wheel_ships_the_presets_and_the_data(wheel) -> None:
     presets = {p.name for p in (ROOT / "scenes").glob("*.toml")}
     assert {f"snake_taichi/scenes/{p}" for p in presets} <= names
     assert "snake_taichi/data/martin_moyce_1952_surge_front.csv" in names
+    modules = {p.relative_to(ROOT).as_posix() for p in (ROOT / "snake_taichi").rglob("*.py")}
+    assert not modules - names, "modules the wheel leaves out (pyproject's packages)"
 
 
 def test_installed_package_runs_presets_from_an_empty_folder(wheel, tmp_path) -> None:
