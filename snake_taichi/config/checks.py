@@ -8,6 +8,7 @@ import typing
 from ..errors import ConfigError
 from .chain import body_length, body_radii, chain_centres
 from .derived import PERIODIC_RADII, SUPPORT, list_radius
+from .probe_checks import check_probes
 from .schema import WALL_NAMES, Body, Scene
 from .values import show
 
@@ -25,6 +26,7 @@ def check_scene(scene: Scene, source: str) -> None:
         _check_body(scene, body, f"bodies.{i}", source)
     if scene.domain.sponge.length > 0:
         _check_sponge(scene, source)
+    check_probes(scene, source)
 
 
 def _check_domain(scene: Scene, source: str) -> None:

@@ -10,7 +10,8 @@ from .schema import Scene
 from .values import join_key
 
 
-def _fmt(value: Any) -> str:
+def format_value(value: Any) -> str:
+    """A value as TOML writes it."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -20,7 +21,7 @@ def _fmt(value: Any) -> str:
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, tuple | list):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
@@ -35,8 +36,8 @@ def _emit(obj: Any, path: str, lines: list[str], header: str) -> None:
             tables.append((f.name, value, False))
         elif isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
             tables.append((f.name, value, True))
-        else:
-            lines.append(f"{f.name} = {_fmt(value)}")
+        elif value != ():  # empty only as a default (TOML input needs a number or a table)
+            lines.append(f"{f.name} = {format_value(value)}")
     for name, value, is_array in tables:
         sub = join_key(path, name)
         if is_array:

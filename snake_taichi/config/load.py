@@ -167,14 +167,52 @@ def read_toml(path: str | Path) -> dict:
         raise ConfigError(str(path), "(file)", f"cannot read: {err.strerror}") from None
 
 
-def load_scene(path: str | Path, overrides: Iterable[str] = ()) -> Scene:
-    """Load a TOML scene (a path, or a preset name such as ``"sea_snake"``), apply
-    ``section.key=value`` overrides, and validate it."""
-    path = resolve_scene(str(path))
-    data = read_toml(path)
+def _toml_value(value: Any) -> Any:
+    """A Python value as TOML would give it: tuples as lists, numpy scalars as numbers."""
+    if isinstance(value, tuple | list):
+        return [_toml_value(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _toml_value(v) for k, v in value.items()}
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars and 0-d arrays
+        return value.item()
+    return value
+
+
+def load_scene(
+    path: str | Path | Scene,
+    overrides: Iterable[str] = (),
+    *,
+    set: Mapping[str, Any] | None = None,  # noqa: A002 - the command line's --set
+) -> Scene:
+    """Load a scene (a TOML path, a preset name such as ``"sea_snake"``, or a
+    :class:`Scene` to change), apply ``section.key=value`` overrides and the ``set``
+    mapping of dotted keys to Python values, and validate it. Errors in those keys
+    are the command line's ``--set`` errors."""
+    if isinstance(path, Scene):
+        source, data = "(scene)", scene_to_dict(path)
+    else:
+        resolved = resolve_scene(str(path))
+        source, data = str(resolved), read_toml(resolved)
     keys = []
     for assignment in overrides:
         key, value = parse_override(assignment)
         apply_override(data, key, value)
         keys.append(key)
-    return scene_from_dict(data, str(path), keys)
+    for key, value in (set or {}).items():
+        apply_override(data, key, _toml_value(value))
+        keys.append(key)
+    return scene_from_dict(data, source, keys)
+
+
+def scene_to_dict(scene: Scene) -> dict[str, Any]:
+    """The scene as the raw table a TOML file gives (lists, not tuples; an empty
+    list, always a default, left out as TOML input cannot give it)."""
+
+    def prune(table: Any) -> Any:
+        if isinstance(table, dict):
+            return {k: prune(v) for k, v in table.items() if v != []}
+        if isinstance(table, list):
+            return [prune(v) for v in table]
+        return table
+
+    return prune(_toml_value(dataclasses.asdict(scene)))

@@ -58,8 +58,10 @@ class Sponge:
 class Domain:
     """The rectangular field [lower, upper]; its length sets the dimension (2 or 3)."""
 
-    lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3))
-    upper: tuple[float, ...] = spec((10.0, 1.0), unit="m", length=(2, 3))
+    lower: tuple[float, ...] = spec(
+        (0.0, 0.0), unit="m", length=(2, 3), doc="lowest corner; 2 or 3 numbers set the dimension"
+    )
+    upper: tuple[float, ...] = spec((10.0, 1.0), unit="m", length=(2, 3), doc="highest corner")
     walls: Walls = field(default_factory=Walls)
     sponge: Sponge = field(default_factory=Sponge)
 
@@ -68,8 +70,8 @@ class Domain:
 class Block:
     """An axis-aligned box filled with fluid on a square lattice."""
 
-    lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3))
-    upper: tuple[float, ...] = spec((1.0, 1.0), unit="m", length=(2, 3))
+    lower: tuple[float, ...] = spec((0.0, 0.0), unit="m", length=(2, 3), doc="lowest corner")
+    upper: tuple[float, ...] = spec((1.0, 1.0), unit="m", length=(2, 3), doc="highest corner")
 
 
 @dataclass(frozen=True)
@@ -89,14 +91,20 @@ class SPH:
 
     kernel: str = spec("cubic", choices=("cubic", "wendland"), doc="M4 spline or Wendland C2")
     h_factor: float = spec(1.3, gt=0.5, le=3.0, doc="smoothing length h = h_factor * spacing")
-    density: str = spec("summation", choices=("summation", "continuity"))
+    density: str = spec(
+        "summation",
+        choices=("summation", "continuity"),
+        doc="density by kernel summation, or by the continuity equation (with delta-SPH)",
+    )
     delta: float = spec(0.1, ge=0.0, le=1.0, doc="delta-SPH diffusion (continuity only)")
     gamma: float = spec(7.0, gt=0.0, doc="Tait exponent")
     sound_speed: float = spec(0.0, unit="m/s", ge=0.0, doc="c0; 0 derives 10 * reference_speed")
     reference_speed: float = spec(1.0, unit="m/s", gt=0.0, doc="U_ref for c0 = 10 U_ref")
     alpha: float = spec(0.05, ge=0.0, le=2.0, doc="Monaghan (1992) artificial viscosity")
     viscosity: float = spec(0.0, unit="m^2/s", ge=0.0, doc="kinematic viscosity nu (Morris 1997)")
-    gravity: tuple[float, ...] = spec((0.0, 0.0), unit="m/s^2", length=(2, 3))
+    gravity: tuple[float, ...] = spec(
+        (0.0, 0.0), unit="m/s^2", length=(2, 3), doc="body force per unit mass on the fluid"
+    )
     clamp_negative_pressure: bool = spec(False, doc="set P < 0 to 0 (free surfaces)")
     background_pressure: float = spec(
         0.0, unit="Pa", ge=0.0, doc="P_b added to the Tait pressure (closed flows)"
@@ -165,7 +173,9 @@ class Body:
     taper: float = spec(1.0, gt=0.0, le=1.0, doc="tail radius / head radius (single radius)")
     mass: float = spec(0.0, unit="kg", ge=0.0, doc="metaball mass; 0 uses mass_ratio")
     mass_ratio: float = spec(1000.0, gt=0.0, doc="metaball mass / fluid particle mass")
-    head: tuple[float, ...] = spec((2.0, 0.5), unit="m", length=(2, 3))
+    head: tuple[float, ...] = spec(
+        (2.0, 0.5), unit="m", length=(2, 3), doc="centre of the head metaball (index 0)"
+    )
     direction: tuple[float, ...] = spec((1.0, 0.0), length=(2, 3), doc="head direction")
     spacing: float = spec(0.45, unit="m", gt=0.0, doc="rest distance between centres")
     stiffness: float = spec(0.0, unit="N/m", ge=0.0, doc="0 = derived (stiff, stable)")
@@ -211,15 +221,22 @@ class Run:
 class Render:
     """Offscreen GGUI rendering of frames and video."""
 
-    enabled: bool = spec(True)
-    width: int = spec(1280, ge=16, le=8192, unit="px")
-    height: int = spec(256, ge=16, le=8192, unit="px")
-    fps: float = spec(30.0, gt=0.0, unit="1/s of simulated time")
-    color_by: str = spec("speed", choices=("speed", "pressure", "vorticity"))
+    enabled: bool = spec(True, doc="render frames and swim.mp4 (--no-render turns it off)")
+    width: int = spec(1280, ge=16, le=8192, unit="px", doc="frame width (even)")
+    height: int = spec(256, ge=16, le=8192, unit="px", doc="frame height (even)")
+    fps: float = spec(30.0, gt=0.0, unit="1/s", doc="frames per simulated second")
+    color_by: str = spec(
+        "speed", choices=("speed", "pressure", "vorticity"), doc="what colours the fluid"
+    )
     colormap: str = spec("viridis", doc="any matplotlib colormap name")
     range: tuple[float, ...] = spec((0.0, 0.0), length=(2,), doc="colour range; (0,0) = auto")
     particle_scale: float = spec(1.0, gt=0.0, doc="drawn radius / (spacing/2)")
-    frames: bool = spec(True, doc="write PNG frames beside the video")
+    frames: str = spec(
+        "png", choices=("png", "none"), doc="png: every frame as a PNG beside the video"
+    )
+    video_quality: int = spec(
+        23, ge=0, le=51, doc="H.264 constant rate factor of swim.mp4: lower is larger and sharper"
+    )
     plot_size: tuple[int, ...] = spec(
         (1200, 900),
         unit="px",
@@ -227,6 +244,21 @@ class Render:
         ge=100,
         le=8000,
         doc="size of thrust.png / diagnostics.png",
+    )
+
+
+@dataclass(frozen=True)
+class Probe:
+    """A point where the fluid is sampled every ``run.output_interval`` into probes.csv:
+    fixed in space (``at``), or carried with a body's head frame (``body``, ``offset``)."""
+
+    at: tuple[float, ...] = spec((), unit="m", doc="a point fixed in space (2 or 3 numbers)")
+    body: int = spec(-1, ge=-1, doc="the body whose head carries the probe; -1: fixed, at `at`")
+    offset: tuple[float, ...] = spec(
+        (),
+        unit="m",
+        doc="body probe: from the head metaball's centre, along the head direction then to "
+        "its left",
     )
 
 
@@ -242,6 +274,7 @@ class Scene:
     bodies: tuple[Body, ...] = spec((), doc="[[bodies]] array of metaball chains")
     run: Run = field(default_factory=Run)
     render: Render = field(default_factory=Render)
+    probes: tuple[Probe, ...] = spec((), doc="[[probes]] array of fluid sampling points")
 
     @property
     def dim(self) -> int:
