@@ -24,6 +24,7 @@ from .integrator import Integrator
 from .kernels import Kernel
 from .neighbours import Grid
 from .particles import BODY, FLUID, WALL, Particles
+from .sampling import Sampler
 
 
 def list_capacity(dim: int, reach: float) -> int:
@@ -84,6 +85,7 @@ class Simulation:
         self.integrator = Integrator(scene, self.ps, self.domain)
         self.health = Health(self.der, self.ps, self.fluid, self.bodies, self.domain)
         self._vorticity = Vorticity(self.ps, self.grid, self.kernel, self.fluid)
+        self._sampler = Sampler(self.ps, self.kernel, self.domain)
         self.t = 0.0
         self.steps = 0
         self.dt = 0.0
@@ -246,6 +248,11 @@ class Simulation:
     def vorticity(self) -> np.ndarray:
         """(N,) vorticity omega_z of the fluid particles (0 elsewhere, and in 3D), 1/s."""
         return self._vorticity.by_pid()
+
+    def sample(self, points: np.ndarray) -> dict[str, np.ndarray]:
+        """The fluid's p, rho and v at ``points`` (P, dim), Shepard-normalised SPH
+        interpolation (:mod:`~snake_taichi.physics.sampling`), with the ``weight``."""
+        return self._sampler.sample(points)
 
     @property
     def n_particles(self) -> int:
