@@ -53,6 +53,34 @@ def periodic_box(n: int = 12, dx: float = 0.1, **overrides) -> Scene:
     return scene_from(data, **overrides)
 
 
+def towed_disc(fluid: bool, amplitude: float = 0.0, frequency: float = 0.0, walls=None):
+    """One metaball disc towed at (0.2, 0) m/s in a periodic 1 x 0.8 m box of fluid."""
+    data = {
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [1.0, 0.8],
+            "walls": walls or {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
+        },
+        "fluid": {"spacing": 0.02, "enabled": fluid},
+        "sph": {"reference_speed": 1.0, "alpha": 0.02, "viscosity": 1e-3},
+        "bodies": [
+            {
+                "count": 1,
+                "radius": [0.06],
+                "mass": 10.0,
+                "head": [0.3, 0.4],
+                "motion": "towed",
+                "tow_velocity": [0.2, 0.0],
+                "tow_amplitude": amplitude,
+                "tow_frequency": frequency,
+                "gait": {"amplitude": 0.0},
+            }
+        ],
+        "render": {"enabled": False},
+    }
+    return scene_from(data)
+
+
 @pytest.fixture
 def vulkan():
     """Skip render tests without Vulkan locally; in CI (CI=true) a missing driver fails."""

@@ -1,4 +1,4 @@
-"""Command line: ``snake-taichi run|resume|check|scenes|validate``.
+"""Command line: ``snake-taichi run|resume|check|scenes|keys|runs|sweep|optimise|validate``.
 
 User mistakes print one line and exit with status 2; numerical failures exit 3;
 SIGINT/SIGTERM exit 130/143 after closing every file.
@@ -7,7 +7,6 @@ SIGINT/SIGTERM exit 130/143 after closing every file.
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import tomllib
 from collections.abc import Sequence
@@ -19,6 +18,7 @@ from ..config.presets import preset_paths
 from ..config.schema import Scene
 from ..errors import ConfigError
 from ..physics.backend import ARCHES
+from ..run.preflight import preflight
 
 EXIT_USAGE = 2
 
@@ -27,17 +27,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         print(f"snake-taichi: error: {message} (see --help)", file=sys.stderr)
         raise SystemExit(EXIT_USAGE)
-
-
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (MemAvailable)."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 1 << 62
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
@@ -51,23 +40,6 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 def _scene_from_args(args: argparse.Namespace) -> tuple[Scene, Path]:
     path = resolve_scene(args.scene)
     return load_scene(path, _overrides(args)), path
-
-
-def preflight(scene: Scene, source: Path) -> None:
-    """Checks made before any field is allocated: memory, and the particle budget."""
-    from ..setup.layout import estimate_counts, memory_estimate
-
-    need = memory_estimate(scene)
-    have = available_memory()
-    if need > have:
-        n = sum(estimate_counts(scene).values())
-        raise ConfigError(
-            str(source),
-            "fluid.spacing",
-            f"got {scene.fluid.spacing} m: about "
-            f"{n:.3g} particles need {need / 2**30:.1f} GiB but "
-            f"{have / 2**30:.1f} GiB is available; allowed: a coarser spacing",
-        )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -95,7 +67,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _execute(
     scene: Scene, run_dir: Path, args: argparse.Namespace, render: bool, source: str, resume: bool
 ) -> int:
-    from ..run.runner import Runner, RunOptions
+    from ..run.api import execute
+    from ..run.runner import RunOptions
 
     opts = RunOptions(
         arch=args.arch,
@@ -105,13 +78,7 @@ def _execute(
         export_ply=args.export_ply,
         source=source,
     )
-    try:
-        runner = Runner(scene, run_dir, opts, resume=resume)
-    except BaseException:
-        if not resume:
-            shutil.rmtree(run_dir, ignore_errors=True)
-        raise
-    code = runner.run()
+    code = execute(scene, run_dir, opts, resume=resume).code
     print(f"snake-taichi: {scene.scene.name}: {run_dir}")
     return code
 
@@ -191,6 +158,43 @@ def cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_keys(args: argparse.Namespace) -> int:
+    from ..config.keys import keys_in, markdown, scene_keys, section_of, text_table
+
+    keys = keys_in(args.section)
+    if not keys:
+        sections = sorted({section_of(k.key) for k in scene_keys()})
+        raise ConfigError("keys", args.section, f"no such section; allowed: {', '.join(sections)}")
+    print(markdown(keys) if args.markdown else text_table(keys), end="")
+    return 0
+
+
+def cmd_runs(args: argparse.Namespace) -> int:
+    from ..run.results import RUN_TABLE, run_table
+
+    root = Path(args.dir)
+    if not root.is_dir():
+        raise ConfigError("runs", str(root), "no such folder; allowed: a folder of run folders")
+    rows = [[c for c, _, _ in RUN_TABLE], *run_table(root)]
+    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+    for r in rows:
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip())
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from ..studies.run_study import study_command
+
+    flags = {
+        "out": args.out,
+        "workers": args.workers,
+        "threads_per_run": args.threads_per_run,
+        "scheduler": args.scheduler,
+        "dashboard": args.dashboard,
+    }
+    return study_command(args.command, args.spec, flags)
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from ..run.convergence import run_convergence, run_towed_cylinder
 
@@ -259,6 +263,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
     p = sub.add_parser("scenes", help="list the presets")
     p.set_defaults(func=cmd_scenes)
+    p = sub.add_parser("keys", help="every scene key: type, default, unit, allowed, meaning")
+    p.add_argument("section", nargs="?", help="only the keys under it, e.g. sph or bodies.gait")
+    p.add_argument("--markdown", action="store_true", help="as docs/scene-keys.md")
+    p.set_defaults(func=cmd_keys)
+    p = sub.add_parser("runs", help="list the run folders under DIR (default renders/)")
+    p.add_argument("dir", nargs="?", default="renders")
+    p.set_defaults(func=cmd_runs)
+    for name, what in (("sweep", "every case of a grid"), ("optimise", "CMA-ES over bounds")):
+        p = sub.add_parser(name, help=f"a study on Dask: {what} (the studies extra)")
+        p.add_argument("spec", help="the study's TOML spec")
+        p.add_argument("--out", help="the study's folder; the same folder again resumes it")
+        p.add_argument("--workers", type=int, help="cases at once (local cluster)")
+        p.add_argument("--threads-per-run", type=int, help="CPU threads of each case")
+        p.add_argument("--scheduler", help="local (default), or a Dask address tcp://host:8786")
+        p.add_argument("--dashboard", action="store_true", help="the Dask dashboard on :8787")
+        p.set_defaults(func=cmd_study)
     p = sub.add_parser("validate", help="a validation case against published data")
     p.add_argument(
         "--case",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,8 @@ class _Signals:
         self._old: dict[int, Any] = {}
 
     def __enter__(self) -> _Signals:
+        if threading.current_thread() is not threading.main_thread():
+            return self  # only the main thread may set handlers; a caller's thread keeps its own
         for sig in EXIT_SIGNAL:
             self._old[sig] = signal.signal(sig, self._handle)
         return self
@@ -116,12 +119,21 @@ class Runner:
             start = int(state.get("n_frames", 0)) if resume else 0
             self.frames = FrameWriter(self.sim, run_dir, resume=resume, start_frame=start)
             self.frame_times = Schedule(interval=1.0 / scene.render.fps, count=start)
+        self.probes = None
+        if scene.probes:
+            from .probes import ProbeLog
+
+            starts = [sl.start for sl in self.chains]
+            self.probes = ProbeLog(scene, run_dir, starts, append=resume)
         self.probe = None
         if scene.run.analysis == "dam_break":
             from .validation import DamBreakProbe
 
             self.probe = DamBreakProbe(scene, run_dir, append=resume)
         self.last_good: dict[str, np.ndarray] | None = None
+        self.failure: checkpoint.SimulationError | None = None  # what stopped a failed run
+        self.signal: int | None = None  # what stopped an interrupted run
+        self.code: int | None = None  # the exit status, once run
         self.step_wall = 0.0
         self.timed_steps = 0
         self.compile_s = 0.0
@@ -143,8 +155,10 @@ class Runner:
                 sim.stats.max_density_error,
             ]
         )
+        mb = sim.metaballs()
+        if self.probes is not None:
+            self.probes.sample(sim, mb)
         if self.chains:
-            mb = sim.metaballs()
             for log, sl in zip(self.thrust, self.chains, strict=True):
                 log.write(thrust_row(sim.t, mb, sl))
             for k in range(len(mb["M"])):
@@ -155,7 +169,8 @@ class Runner:
         self.outputs.fired()
 
     def _snapshot(self, name: str | None = None, arrays: dict | None = None) -> None:
-        arrays = arrays if arrays is not None else checkpoint.snapshot_arrays(self.sim)
+        if arrays is None:  # a fresh snapshot also holds the vorticity (2D; zeros in 3D)
+            arrays = checkpoint.snapshot_arrays(self.sim) | {"omega": self.sim.vorticity()}
         folder = self.dir / "snapshots"
         folder.mkdir(exist_ok=True)
         np.savez(folder / (name or f"snapshot_{self.sim.steps:08d}.npz"), **arrays)
@@ -268,9 +283,11 @@ class Runner:
                             bar.set_postfix_str(f"{self.timed_steps / self.step_wall:.0f} steps/s")
                     if sigs.received is not None:
                         status, code = "interrupted", EXIT_SIGNAL[sigs.received]
+                        self.signal = sigs.received
                         break
             except checkpoint.SimulationError as err:
                 status, code, error = "failed", EXIT_FAILED, str(err)
+                self.failure = err
             except BaseException as err:
                 status, error = "failed", f"internal error: {type(err).__name__}: {err}"
                 raise
@@ -306,7 +323,7 @@ class Runner:
         self.checkpoints.fired()
 
     def _finish(self, status: str, error: str | None) -> None:
-        for log in (self.diag, *self.thrust, self.balls, self.probe):
+        for log in (self.diag, *self.thrust, self.balls, self.probe, self.probes):
             if log is not None:
                 log.close()
         if self.frames is not None:

@@ -11,6 +11,9 @@ Summary definitions (written to run.json):
   relative to the centre of mass, over the window, m;
 - ``strouhal``: St = f (2 A_tail) / U;
 - ``mean_power``: time mean of sum_i F_i . v_i of the actuation, W;
+- ``cost_of_transport``: mean_power / (M |U|), the actuation's energy per unit body
+  mass and distance (Schmidt-Nielsen 1972, Science 177, 222), J/(kg m); M is the
+  chain's mass (per metre of depth in 2D, as the power is);
 - ``reynolds``: Re = U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2))
   (Monaghan 2005) and L the body length from head rim to tail rim.
 
@@ -40,6 +43,7 @@ SUMMARY_KEYS = (  # what the summary holds (module docstring)
     "tail_amplitude",
     "strouhal",
     "mean_power",
+    "cost_of_transport",
     "reynolds",
 )
 BALL_COLUMNS = ("t", "ball", "x", "y", "vx", "vy", "fluid_fx", "fluid_fy", "act_fx", "act_fy")
@@ -106,6 +110,8 @@ def summary(
         out["stride_length"] = u / f / length
         out["strouhal"] = f * 2 * amp / u if u != 0 else None
     out["reynolds"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
+    body_mass = chain.mass * len(chain.radii)
+    out["cost_of_transport"] = out["mean_power"] / (body_mass * abs(u)) if u != 0 else None
     return out
 
 

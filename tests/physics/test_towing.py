@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENES, scene_from
+from conftest import SCENES, towed_disc
 
 from snake_taichi.apps.cli import main
 from snake_taichi.config import derive
@@ -14,33 +14,6 @@ from snake_taichi.physics.model import Simulation
 from snake_taichi.run.swim import towing_summary
 from snake_taichi.setup.chain import make_chain
 from snake_taichi.setup.kinds import FLUID
-
-
-def towed_disc(fluid: bool, amplitude: float = 0.0, frequency: float = 0.0, walls=None):
-    data = {
-        "domain": {
-            "lower": [0.0, 0.0],
-            "upper": [1.0, 0.8],
-            "walls": walls or {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
-        },
-        "fluid": {"spacing": 0.02, "enabled": fluid},
-        "sph": {"reference_speed": 1.0, "alpha": 0.02, "viscosity": 1e-3},
-        "bodies": [
-            {
-                "count": 1,
-                "radius": [0.06],
-                "mass": 10.0,
-                "head": [0.3, 0.4],
-                "motion": "towed",
-                "tow_velocity": [0.2, 0.0],
-                "tow_amplitude": amplitude,
-                "tow_frequency": frequency,
-                "gait": {"amplitude": 0.0},
-            }
-        ],
-        "render": {"enabled": False},
-    }
-    return scene_from(data)
 
 
 def test_towed_disc_follows_its_prescribed_motion() -> None:

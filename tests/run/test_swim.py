@@ -50,6 +50,8 @@ def test_summary_of_a_known_swimmer() -> None:
     # the window's rows include both ends: cos = 1 counted twice among 1001 rows
     assert s["mean_power"] == pytest.approx(3.0, abs=3.0 / 1000)
     assert s["reynolds"] == pytest.approx(u * length / der.nu_eff, rel=1e-12)
+    body_mass = chain.mass * scene.bodies[0].count
+    assert s["cost_of_transport"] == pytest.approx(s["mean_power"] / (body_mass * u), rel=1e-12)
 
 
 def test_summary_drops_the_settling_cycles() -> None:
@@ -75,3 +77,4 @@ def test_summary_of_a_swimmer_that_does_not_move() -> None:
     thrust, tail = _trajectory(0.0, 0.05, 1.0, cycles=3, settle=1.0)
     s = summary(thrust, tail, chain, der, settle_cycles=1.0)
     assert s["mean_speed"] == 0.0 and s["strouhal"] is None and s["reynolds"] == 0.0
+    assert s["cost_of_transport"] is None
