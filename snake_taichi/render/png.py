@@ -17,22 +17,26 @@ from pathlib import Path
 import numpy as np
 
 PNG_PIECES = 16  # bands of rows deflated in parallel (zlib releases the GIL)
+# zlib level 6 rather than 1: on sea_snake_hd's 1280 x 536 frames 240 KB against 363 KB
+# (-34%) for about 18 ms more per frame on 2 cores, 1% of the main job's wall time
+# (filter "none" at every level: "sub" and "up" gave larger files on these frames)
+PNG_LEVEL = 6
 
 
 def encode_png(img: np.ndarray) -> bytes:
     """An (H, W, 3) uint8 image as an 8-bit RGB PNG (PNG spec, ISO/IEC 15948).
 
-    Every row uses filter type 0 (none) and the stream zlib level 1: on our frames
-    (flat background, discs of a colormap) adaptive per-row filters took several
-    times as long and gave larger files. The rows are deflated in ``PNG_PIECES``
-    bands (module docstring).
+    Every row uses filter type 0 (none) and the stream zlib level ``PNG_LEVEL``: on
+    our frames (flat background, discs of a colormap) adaptive per-row filters took
+    several times as long and gave larger files. The rows are deflated in
+    ``PNG_PIECES`` bands (module docstring).
     """
     h, w, _ = img.shape
     raw = np.zeros((h, 3 * w + 1), dtype=np.uint8)  # each row: filter byte 0, then RGB
     raw[:, 1:] = img.reshape(h, 3 * w)
     bands = np.array_split(raw, min(PNG_PIECES, h))
     body = _deflater().map(_deflate, bands, [k == len(bands) - 1 for k in range(len(bands))])
-    stream = b"\x78\x01" + b"".join(body) + struct.pack(">I", zlib.adler32(raw))
+    stream = b"\x78\x9c" + b"".join(body) + struct.pack(">I", zlib.adler32(raw))
 
     def chunk(tag: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
@@ -50,8 +54,8 @@ def _deflater() -> ThreadPoolExecutor:
 
 
 def _deflate(band: np.ndarray, last: bool) -> bytes:
-    """One band of rows as raw deflate (level 1), byte-aligned unless ``last``."""
-    c = zlib.compressobj(1, zlib.DEFLATED, -15)
+    """One band of rows as raw deflate, byte-aligned unless ``last``."""
+    c = zlib.compressobj(PNG_LEVEL, zlib.DEFLATED, -15)
     return c.compress(band) + c.flush(zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
 
 

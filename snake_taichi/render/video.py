@@ -42,7 +42,7 @@ class FrameWriter:
         self.attach(sim)
         self.count = start_frame  # frames written, by this run and the runs it resumes
         self.frames_dir = run_dir / "frames" if run_dir is not None else None
-        if cfg.frames and self.frames_dir is not None:
+        if cfg.frames == "png" and self.frames_dir is not None:
             self.frames_dir.mkdir(exist_ok=True)
         self.segment = VIDEO if not resume else f"swim_part{int(time.time())}.mp4"
         self._writer = None
@@ -95,7 +95,7 @@ class FrameWriter:
                 "-preset",
                 "veryfast",
                 "-crf",
-                "20",
+                str(self.cfg.video_quality),
                 "-g",
                 str(max(1, int(self.cfg.fps))),
                 "-movflags",
@@ -157,7 +157,7 @@ class FrameWriter:
         """Render the current state into the next PNG and the video."""
         t0 = time.perf_counter()
         img8 = self.render()
-        if self.frames_dir is not None and self.cfg.frames:
+        if self.frames_dir is not None and self.cfg.frames == "png":
             write_png(self.frames_dir / f"frame_{self.count:06d}.png", img8)
         if self._writer is None:
             self._writer = self._open_video()
