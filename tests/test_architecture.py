@@ -14,7 +14,7 @@ from conftest import ROOT
 
 PACKAGE = ROOT / "snake_taichi"
 # bottom to top: a module may import its own layer and the layers before it
-LAYERS = ("errors", "data", "config", "setup", "physics", "render", "run", "apps")
+LAYERS = ("errors", "data", "config", "setup", "physics", "render", "run", "studies", "apps")
 MAX_LINES = 400
 
 
