@@ -13,6 +13,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from ...setup.metaballs import GAIT_COLUMNS
+
 
 class Actuation:
     """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the gaits."""
@@ -30,10 +32,13 @@ class Actuation:
 
     @ti.func
     def _ramp(self, k, t: ti.f32) -> ti.f32:
-        """Smooth start of the gait, (1 - cos(pi t / T)) / 2 for t < T; 1 without a ramp."""
+        """Smooth start of the gait, (1 - cos(pi t / T)) / 2 for t < T; 1 without a ramp.
+
+        Written as sin^2(pi t / 2T), the same number: in f32, 1 - cos(x) loses every
+        digit near t = 0 (the first steps' ramp was 10% off at x ~ 1e-3)."""
         ramp = 1.0
         if self.ramp[k] > 0.0 and t < self.ramp[k]:
-            ramp = 0.5 * (1.0 - ti.cos(math.pi * t / self.ramp[k]))
+            ramp = ti.sin(0.5 * math.pi * t / self.ramp[k]) ** 2
         return ramp
 
     @ti.func
@@ -122,6 +127,15 @@ class Actuation:
                 r = self.X[k] - self._net_com[h]
                 rigid = self._net_acc[h] + self._net_alpha[h] * ti.Vector([-r[1], r[0]])
                 self.Fa[k] -= self.M[k] * rigid
+
+    def set_gait_columns(self, cols: dict[str, list]) -> None:
+        """Load the gait's columns of :func:`~snake_taichi.setup.metaballs.metaball_columns`
+        (:data:`~snake_taichi.setup.metaballs.GAIT_COLUMNS`): the running gait changes,
+        the bodies' state does not."""
+        for name in GAIT_COLUMNS:
+            field = getattr(self, name)
+            dtype = np.float32 if field.dtype == ti.f32 else np.int32
+            field.from_numpy(np.asarray(cols[name], dtype=dtype))
 
     def set_force_gait(self, amplitudes: np.ndarray, frequency: float, phase_lag: float) -> None:
         """The force gait's A_i (m, per metaball), frequency (Hz) and phase lag (rad)."""
