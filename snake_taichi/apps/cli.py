@@ -48,13 +48,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene, path = _scene_from_args(args)
     preflight(scene, path)
     render = not args.no_render and scene.render.enabled
-    if args.show:  # a live window writes no run folder
+    if args.show:  # a live window: a run folder only with --out
         from ..render.vulkan import check_vulkan
+        from ..run.writers import check_writable, new_run_dir
         from .interactive import check_display, run_interactive
 
         check_display()
         check_vulkan()
-        return run_interactive(scene, args.arch)
+        out = None
+        if args.out is not None:
+            check_writable(args.out)
+            out = new_run_dir(scene.scene.name, args.out)
+        return run_interactive(scene, args.arch, out)
     if render:
         from ..render.vulkan import check_vulkan
 

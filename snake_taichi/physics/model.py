@@ -14,7 +14,9 @@ import taichi as ti
 from ..config.chain import gait_envelope
 from ..config.derived import VISCOUS_DT, derive
 from ..config.schema import Scene
+from ..setup.chain import make_chain
 from ..setup.layout import build_layout
+from ..setup.metaballs import metaball_columns
 from . import backend, state
 from .bodies import Bodies
 from .diagnostics import Health, StepStats, Vorticity, check_health
@@ -238,6 +240,18 @@ class Simulation:
     def set_state(self, arrays: Mapping[str, np.ndarray]) -> None:
         """Restore :meth:`get_state`'s arrays; the run continues bit for bit."""
         state.set_state(self, arrays)
+
+    def set_gait(self, scene: Scene) -> None:
+        """Swim on with the gaits of ``scene``: this scene with other ``[bodies.gait]``
+        values (validated, as :func:`~snake_taichi.config.load_scene` gives it). Only the
+        gait's columns change: the state, the mode and the start ramp stay."""
+        if len(scene.bodies) != len(self.scene.bodies):
+            raise ValueError("set_gait needs the same bodies, with other gait values")
+        if self.bodies.active:
+            chains = [make_chain(b, self.der.mass) for b in scene.bodies]
+            cols, _ = metaball_columns(chains, self.der, self.layout.owner, self.layout.link)
+            self.bodies.set_gait_columns(cols)
+        self.scene = scene
 
     def set_force_gait(self, amplitude: float, frequency: float, phase_lag: float) -> None:
         """Change the force gait of every chain while running (the live window)."""

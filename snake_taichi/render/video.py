@@ -34,10 +34,14 @@ class FrameWriter:
         resume: bool = False,
         start_frame: int = 0,
         show: bool = False,
+        band: int = 0,
     ) -> None:
+        """``band``: pixels of empty background below the scene (the live window's
+        panel sits there, off the body)."""
         cfg = sim.scene.render
-        self.cfg, self.dir = cfg, run_dir
-        self.window = ti.ui.Window("snake_taichi", (cfg.width, cfg.height), show_window=show)
+        self.cfg, self.dir, self.band = cfg, run_dir, band
+        size = (cfg.width, cfg.height + band)
+        self.window = ti.ui.Window("snake_taichi", size, show_window=show)
         self.canvas = self.window.get_canvas()
         self.attach(sim)
         self.count = start_frame  # frames written, by this run and the runs it resumes
@@ -56,6 +60,9 @@ class FrameWriter:
         self.sim = sim
         lo, hi = sim.layout.grid_lower, sim.layout.grid_upper
         self.view = View((lo[0], lo[1]), (hi[0], hi[1]), cfg.width, cfg.height)
+        if self.band:  # the same scale, the world's rectangle extended down by the band
+            below = lo[1] - self.band / self.view.scale
+            self.view = View((lo[0], below), (hi[0], hi[1]), cfg.width, cfg.height + self.band)
         self.painter = Painter(sim, self.view, self._wall_lines())
 
     def _wall_lines(self) -> list[tuple[float, float, float, float]]:
@@ -143,7 +150,7 @@ class FrameWriter:
         sim = self.sim
         mb = self.draw()
         buf = self.window.get_image_buffer_as_numpy()  # (W, H, 4) float, y up
-        img = np.empty((self.cfg.height, self.cfg.width, 3), dtype=np.uint8)
+        img = np.empty((self.view.height, self.view.width, 3), dtype=np.uint8)
         self.painter.to_rgb8(buf, img)
         text = f"t = {sim.t:.2f} s"
         if len(mb["M"]):

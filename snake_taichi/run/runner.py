@@ -52,14 +52,14 @@ class RunOptions:
     source: str = ""  # the scene file, for run.json
 
 
-class _Signals:
+class Signals:
     """Turns SIGINT/SIGTERM into a flag checked between steps."""
 
     def __init__(self) -> None:
         self.received: int | None = None
         self._old: dict[int, Any] = {}
 
-    def __enter__(self) -> _Signals:
+    def __enter__(self) -> Signals:
         if threading.current_thread() is not threading.main_thread():
             return self  # only the main thread may set handlers; a caller's thread keeps its own
         for sig in EXIT_SIGNAL:
@@ -239,10 +239,35 @@ class Runner:
         return out
 
     # ------------------------------------------------------------ loop
+    def begin(self) -> None:
+        """run.json saying ``running``, and (unless resumed) the outputs at t = 0."""
+        write_json(self.dir / "run.json", self._run_json("running"))
+        if not self.resumed:
+            self._output()
+            self._maybe_frame()
+
+    def step(self) -> None:
+        """One step, timed, then its checks (raising SimulationError), the Mach
+        monitor's warning and every writer due."""
+        sim = self.sim
+        t0 = time.perf_counter()
+        sim.step()
+        elapsed = time.perf_counter() - t0
+        if sim.steps == self.steps_at_start + 1:
+            self.compile_s = elapsed
+        else:
+            self.step_wall += elapsed
+            self.timed_steps += 1
+        sim.check()
+        warning = self.mach.update(sim.t, sim.dt, sim.stats.max_speed)
+        if warning:
+            print(f"snake-taichi: warning: {warning}", file=sys.stderr)
+        self._write_due()
+
     def run(self) -> int:
         """Step to the scene's duration; returns 0, 3 (failed) or 130/143 (signal)."""
         sim, scene = self.sim, self.scene
-        write_json(self.dir / "run.json", self._run_json("running"))
+        self.begin()
         end = scene.run.duration
         show = sys.stdout.isatty() if self.opts.progress is None else self.opts.progress
         bar = None
@@ -258,25 +283,10 @@ class Runner:
                 ),
             )
         status, code, error = "ok", EXIT_OK, None
-        if not self.resumed:
-            self._output()
-            self._maybe_frame()
-        with _Signals() as sigs:
+        with Signals() as sigs:
             try:
                 while sim.t < end - 1e-12:
-                    t0 = time.perf_counter()
-                    sim.step()
-                    elapsed = time.perf_counter() - t0
-                    if sim.steps == self.steps_at_start + 1:
-                        self.compile_s = elapsed
-                    else:
-                        self.step_wall += elapsed
-                        self.timed_steps += 1
-                    sim.check()
-                    warning = self.mach.update(sim.t, sim.dt, sim.stats.max_speed)
-                    if warning:
-                        print(f"snake-taichi: warning: {warning}", file=sys.stderr)
-                    self._write_due()
+                    self.step()
                     if bar is not None:
                         bar.update(sim.dt)
                         if self.step_wall > 0:
@@ -294,7 +304,7 @@ class Runner:
             finally:
                 if bar is not None:
                     bar.close()
-                self._finish(status, error)
+                self.finish(status, error)
         return code
 
     def _maybe_frame(self) -> None:
@@ -322,7 +332,9 @@ class Runner:
         )
         self.checkpoints.fired()
 
-    def _finish(self, status: str, error: str | None) -> None:
+    def finish(self, status: str, error: str | None, extra: dict | None = None) -> None:
+        """Close every file, write the last snapshot and checkpoint (not after a
+        failure), the analysis, the plots and run.json (with ``extra``'s keys)."""
         for log in (self.diag, *self.thrust, self.balls, self.probe, self.probes):
             if log is not None:
                 log.close()
@@ -341,7 +353,7 @@ class Runner:
         from ..render.plots import plot_run
 
         plot_run(self.dir, self.scene)
-        write_json(self.dir / "run.json", self._run_json(status, error))
+        write_json(self.dir / "run.json", self._run_json(status, error) | (extra or {}))
         if error:
             print(f"snake-taichi: run failed: {error}", file=sys.stderr)
         elif status == "interrupted":

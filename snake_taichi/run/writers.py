@@ -79,9 +79,10 @@ class CsvLog:
             self._csv.writerow(self.columns)
             self._fh.flush()
 
-    def write(self, row: Sequence[float]) -> None:
-        """Append one row (floats written with repr, so they round-trip exactly)."""
-        self._csv.writerow([repr(float(v)) if not isinstance(v, int) else v for v in row])
+    def write(self, row: Sequence[float | str]) -> None:
+        """Append one row (floats written with repr, so they round-trip exactly;
+        integers and strings as they are)."""
+        self._csv.writerow([v if isinstance(v, int | str) else repr(float(v)) for v in row])
         self._fh.flush()
 
     def close(self) -> None:

@@ -23,6 +23,9 @@ COLUMNS = (
     "towed tow_velocity tow_amplitude tow_omega start"
 ).split()
 
+# what a gait sets, and a live change of the gait reloads (the ramp keeps its start)
+GAIT_COLUMNS = ("amplitude", "gait_omega", "phase", "kappa", "heading_gain", "heading_target")
+
 
 def metaball_columns(
     chains: list[Chain], der: Derived, owner: np.ndarray, link: np.ndarray
