@@ -49,7 +49,7 @@ def test_a_sweep_runs_resumes_and_records_a_blow_up(tmp_path, capsys) -> None:
 
 
 def test_sigint_interrupts_the_cases_and_a_rerun_finishes_them(tmp_path) -> None:
-    text = SWEEP.replace("fluid_box", "sea_snake").replace("run.duration=0.1", "run.duration=1.5")
+    text = SWEEP.replace("fluid_box", "sea_snake").replace("run.duration=0.1", "run.duration=3.0")
     text = text.replace('"time.cfl" = [0.25, 5.0]\n', "").replace("[0.05, 0.1]", "[0.05, 0.06]")
     spec, out = write(tmp_path, text), tmp_path / "out"
     cmd = [sys.executable, "-m", "snake_taichi", "sweep", str(spec), "--out", str(out),
@@ -74,7 +74,7 @@ def test_sigint_interrupts_the_cases_and_a_rerun_finishes_them(tmp_path) -> None
     assert sorted(r["case"] for r in got) == ["case_000", "case_001"]
     for case in cases:
         run = json.loads((case / "run.json").read_text())
-        assert run["status"] == "ok" and run["resumed"] and run["sim_time"] >= 1.5 - 1e-9
+        assert run["status"] == "ok" and run["resumed"] and run["sim_time"] >= 3.0 - 1e-9
 
 
 def cheap_case_fn():
@@ -179,8 +179,23 @@ def test_the_sweep_command_at_a_scheduler_address(tmp_path, scheduler_address) -
     assert [r["status"] for r in rows(out / "results.csv")] == ["ok", "ok"]
 
 
+REAL = """base = "fluid_box"
+set = ["run.duration=0.05", "render.enabled=false"]
+[optimise]
+objective = "max_mach"
+goal = "minimise"
+budget = 4
+popsize = 2
+[optimise.params]
+"sph.alpha" = [0.02, 0.2]
+"time.cfl" = [0.1, 0.3]
+[cluster]
+workers = 2
+"""
+
+
 def test_real_optimiser_cases_end_in_a_scene_that_checks(tmp_path, capsys) -> None:
-    spec, out = write(tmp_path, OPTIMISE + "[cluster]\nworkers = 2\n"), tmp_path / "out"
+    spec, out = write(tmp_path, REAL), tmp_path / "out"
     assert main(["optimise", str(spec), "--out", str(out)]) == 0
     history = rows(out / "history.csv")
     assert len(history) == 4 and all(r["status"] == "ok" for r in history)
