@@ -19,6 +19,7 @@ from .cases import Case, run_case
 from .spec import Cluster
 
 RETRIES = 2  # a case whose worker is lost is run again, this many times at most
+# (a scheduler elsewhere has its own distributed.scheduler.allowed-failures)
 
 
 def studies_available() -> bool:
@@ -75,8 +76,10 @@ class Engine:
             )
             self._local.scale(jobs=jobs)
             return self._local
+        import dask
         from distributed import LocalCluster
 
+        dask.config.set({"distributed.scheduler.allowed-failures": RETRIES})
         n = self.workers or max(1, (os.cpu_count() or 1) // self.threads)
         self._local = LocalCluster(
             n_workers=n,
@@ -99,23 +102,32 @@ class Engine:
         cases stop, their rows still come, and :attr:`stopped` is set."""
         from distributed import wait
 
-        cases = [Case(**{**c.__dict__, "stop_event": self.stop_name}) for c in cases]
-        futures = {
-            self.client.submit(case_fn, c, key=f"{c.id}-{uuid.uuid4().hex[:8]}", retries=RETRIES): c
-            for c in cases
-        }
-        pending = set(futures)
+        waiting = [Case(**{**c.__dict__, "stop_event": self.stop_name}) for c in cases]
+        futures: dict[Any, Case] = {}
         with _Interrupt() as interrupt:
-            while pending:
+            while waiting or futures:
+                # no more cases in flight than workers' threads: a worker holds only the
+                # case it runs, so that one lost mid-case costs that case alone a retry
+                while waiting and len(futures) < self._slots():
+                    case = waiting.pop(0)
+                    key = f"{case.id}-{uuid.uuid4().hex[:8]}"
+                    futures[self.client.submit(case_fn, case, key=key, retries=RETRIES)] = case
                 try:
-                    done, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
+                    done, _ = wait(list(futures), timeout=0.5, return_when="FIRST_COMPLETED")
                 except TimeoutError:  # none ended in the last half second
                     done = set()
                 for fut in done:
-                    yield futures[fut], self._row(fut, futures[fut])
+                    case = futures.pop(fut)
+                    yield case, self._row(fut, case)
                 if interrupt.received and not self.stopped:
                     self.stopped = True
-                    self.event.set()
+                    self.event.set()  # the running cases stop, with a checkpoint
+                    waiting.clear()  # and those not yet started wait for a rerun
+
+    def _slots(self) -> int:
+        """The cluster's worker threads now (at least 1: a cluster still scaling up)."""
+        workers = self.client.scheduler_info().get("workers", {})
+        return max(1, sum(w.get("nthreads", 1) for w in workers.values()))
 
     @staticmethod
     def _row(fut: Any, case: Case) -> dict[str, Any]:

@@ -224,3 +224,34 @@ def test_slurm_clusters_are_asked_for_the_spec_jobs(monkeypatch) -> None:
     assert made == {"cores": 8, "processes": 4, "memory": "16GB", "walltime": "02:00:00",
                     "jobs": 3}  # fmt: skip
     assert os.cpu_count()  # the local default divides the cores by the threads per case
+
+
+def test_an_optimisation_resumes_where_it_stopped(tmp_path) -> None:
+    """Two generations, then the same folder with a budget of four: the pickled strategy
+    (and numpy's random state) go on as one run of four would have."""
+    straight = optimise_cheaply(tmp_path, "straight")
+    half = write(tmp_path, CHEAP.replace("budget = 24", "budget = 12"))
+    with Engine(Cluster(), workers=2) as engine:
+        run_optimise(load_study(half, "optimise"), tmp_path / "split", engine,
+                     case_fn=cheap_case_fn(), progress=False)  # fmt: skip
+    assert len(rows(tmp_path / "split" / "history.csv")) == 12
+    assert optimise_cheaply(tmp_path, "split") == straight
+
+
+def test_a_case_whose_worker_dies_is_run_again(tmp_path) -> None:
+    cheap = cheap_case_fn()
+
+    def dies_once(case):
+        marker = case.dir.parent / f"{case.id}.died"
+        if not marker.exists():
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.write_text("")
+            os._exit(1)  # the worker process is lost mid-case
+        return cheap(case)
+
+    study = load_study(write(tmp_path, CHEAP.replace("budget = 24", "budget = 6")), "optimise")
+    with Engine(Cluster(), workers=2) as engine:
+        run_optimise(study, tmp_path / "out", engine, case_fn=dies_once, progress=False)
+    history = rows(tmp_path / "out" / "history.csv")
+    assert len(history) == 6 and {r["status"] for r in history} <= {"ok", "infeasible"}
+    assert len(list((tmp_path / "out" / "cases").glob("*.died"))) == 6
