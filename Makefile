@@ -12,7 +12,7 @@ $(BIN)/python:
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,studies]'
+	$(BIN)/python -m pip install -q -e '.[test,studies,3d]'
 	touch $@
 
 setup: $(VENV)/.installed

@@ -64,6 +64,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         from ..render.vulkan import check_vulkan
 
         check_vulkan()
+    if args.export_vtu:
+        from ..run.export import check_vtu_export
+
+        check_vtu_export()
     check_writable(args.out)
     run_dir = new_run_dir(scene.scene.name, args.out)
     return _execute(scene, run_dir, args, render, str(path), resume=False)
@@ -81,6 +85,7 @@ def _execute(
         render=render,
         snapshots=args.snapshots,
         export_ply=args.export_ply,
+        export_vtu=args.export_vtu,
         source=source,
     )
     code = execute(scene, run_dir, opts, resume=resume).code
@@ -237,6 +242,13 @@ def _add_exec(p: argparse.ArgumentParser) -> None:
         default=0,
         metavar="K",
         help="write particle state (.npz) every K steps and at the end",
+    )
+    p.add_argument(
+        "--export-vtu",
+        type=int,
+        default=0,
+        metavar="K",
+        help="write ParaView .vtu files (particles, body surface) and .pvd series every K steps",
     )
     p.add_argument(
         "--export-ply",

@@ -29,11 +29,11 @@ from ..errors import ConfigError
 from ..physics.domain import Box
 from ..physics.model import Simulation
 from ..setup.kinds import BODY, FLUID
+from .surface import ISO
 
 BACKGROUND = (0.06, 0.07, 0.10)
 WALL_COLOUR = (0.55, 0.55, 0.58)
 SNAKE_COLOUR = np.array([0.93, 0.62, 0.18])
-ISO = 0.5625  # (1 - (1/2)^2)^2: one metaball's falloff at d = R
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ class RunOptions:
     render: bool = True
     snapshots: int = 0  # write particle state every K steps (0: only at the end)
     export_ply: int = 0  # write PLY every K steps (0: off)
+    export_vtu: int = 0  # write ParaView .vtu files every K steps (0: off)
     progress: bool | None = None  # None: only on a TTY
     source: str = ""  # the scene file, for run.json
 
@@ -91,6 +92,12 @@ class Runner:
         self.outputs = Schedule(interval=run.output_interval, count=int(state.get("n_out", 0)))
         self.snapshots = Schedule(steps=opts.snapshots)
         self.plys = Schedule(steps=opts.export_ply)
+        self.vtus = Schedule(steps=opts.export_vtu)
+        self.vtu = None
+        if opts.export_vtu:
+            from .export import VtuSeries
+
+            self.vtu = VtuSeries(run_dir)
         self.checkpoints = Schedule(steps=run.checkpoint_steps, wall_seconds=run.checkpoint_seconds)
         self.setup_s = time.perf_counter() - t0
         if not resume:
@@ -318,7 +325,10 @@ class Runner:
         if self.outputs.due(step, t):
             self._output()
         self._maybe_frame()
-        for schedule, write in ((self.snapshots, self._snapshot), (self.plys, self._ply)):
+        writers = [(self.snapshots, self._snapshot), (self.plys, self._ply)]
+        if self.vtu is not None:
+            writers.append((self.vtus, lambda: self.vtu.write(self.sim)))
+        for schedule, write in writers:
             if schedule.due(step, t):
                 write()
                 schedule.fired()

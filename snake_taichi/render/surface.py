@@ -1,0 +1,46 @@
+"""The body's surface: the level set of the metaball field, as curves (2D) or a
+triangle mesh (3D), for export.
+
+The field is the painter's: f(x) = sum_k max(0, 1 - |x - X_k|^2 / (2 R_k)^2)^2, a sum
+of compact falloffs around the metaball centres, and the surface is f = ISO, one
+ball's value at |x - X_k| = R_k (so a lone metaball's surface is its sphere). It is
+sampled on a grid around the body at ``spacing`` and extracted with scikit-image
+(``measure.find_contours`` in 2D, ``measure.marching_cubes`` in 3D, Lewiner et al.
+2003), which is the optional extra ``3d``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ISO = 0.5625  # (1 - (1/2)^2)^2: one metaball's falloff at d = R
+
+
+def metaball_field(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """f at ``points`` (..., dim) for metaballs at ``centres`` (K, dim), ``radii`` (K,)."""
+    f = np.zeros(points.shape[:-1])
+    for c, r in zip(centres, radii, strict=True):
+        u = 1.0 - np.sum((points - c) ** 2, axis=-1) / (4.0 * r * r)
+        f += np.where(u > 0.0, u * u, 0.0)
+    return f
+
+
+def _grid(centres: np.ndarray, radii: np.ndarray, spacing: float):
+    """Axes of a grid that covers every falloff (2R) with a margin of one cell."""
+    reach = 2.0 * float(np.max(radii)) + spacing
+    lo, hi = centres.min(axis=0) - reach, centres.max(axis=0) + reach
+    return [np.arange(lo[a], hi[a] + spacing, spacing) for a in range(centres.shape[1])]
+
+
+def body_surface(centres: np.ndarray, radii: np.ndarray, spacing: float):
+    """2D: a list of closed curves, each (n, 2), m. 3D: (vertices (V, 3) m, faces (F, 3))."""
+    from skimage import measure
+
+    axes = _grid(centres, radii, spacing)
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    f = metaball_field(mesh, centres, radii)
+    origin = np.array([a[0] for a in axes])
+    if centres.shape[1] == 2:
+        return [origin + c * spacing for c in measure.find_contours(f, ISO)]
+    verts, faces, _, _ = measure.marching_cubes(f, ISO, spacing=(spacing,) * 3)
+    return origin + verts, faces
