@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import pickle
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ from ..config.dump import dump_scene
 from .cases import FINISHED, Case, run_case, status_of
 from .engine import Engine
 from .spec import Optimiser, Study
-from .sweep import finished_row
+from .sweep import finished_row, progress_bar, start_folder
 from .tables import Table, number
 
 STATE = "strategy.pkl"
@@ -68,13 +67,11 @@ def run_optimise(
 ) -> dict[str, Any]:
     """Run the remaining generations; returns the best case's row of history.csv."""
     opt = study.optimiser
-    out.mkdir(parents=True, exist_ok=True)
-    if not (out / "spec.toml").exists():
-        shutil.copyfile(study.path, out / "spec.toml")
+    start_folder(study, out)
     history = Table(out / "history.csv", history_columns(opt))
     es, generation = _strategy(opt, out / STATE)
     generations = opt.budget // opt.popsize
-    bar = _bar(generations, generation, progress)
+    bar = progress_bar(generations, generation, progress, "generation")
     while generation < generations and not engine.stopped:
         unit = es.ask()
         cases = [_case(study, out, engine, generation, j, list(x)) for j, x in enumerate(unit)]
@@ -150,11 +147,3 @@ def best_row(opt: Optimiser, rows: list[dict[str, str]]) -> dict[str, str] | Non
 def _param(opt: Optimiser, key: str, text: str) -> Any:
     value = float(text)
     return int(round(value)) if key in opt.integer else value
-
-
-def _bar(total: int, initial: int, show: bool) -> Any:
-    if not show:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, unit="generation")

@@ -57,9 +57,7 @@ def run_sweep(
     progress: bool = True,
 ) -> dict[str, int]:
     """Run the cases not yet finished; returns counts of each status this call saw."""
-    out.mkdir(parents=True, exist_ok=True)
-    if not (out / "spec.toml").exists():
-        shutil.copyfile(study.path, out / "spec.toml")
+    start_folder(study, out)
     table = Table(out / "results.csv", results_columns(study))
     recorded = {r["case"] for r in table.rows()}
     todo = []
@@ -70,7 +68,7 @@ def run_sweep(
             continue
         todo.append(case)
     counts: dict[str, int] = {"skipped": len(study.cases) - len(todo)}
-    bar = _bar(len(study.cases), counts["skipped"], progress)
+    bar = progress_bar(len(study.cases), counts["skipped"], progress, "case")
     for case, row in engine.run(todo, case_fn):
         counts[row["status"]] = counts.get(row["status"], 0) + 1
         if row["status"] in FINISHED:
@@ -86,9 +84,17 @@ def run_sweep(
     return counts
 
 
-def _bar(total: int, initial: int, show: bool) -> Any:
+def start_folder(study: Study, out: Path) -> None:
+    """The study's folder, with a copy of its spec (kept from the first call)."""
+    out.mkdir(parents=True, exist_ok=True)
+    if not (out / "spec.toml").exists():
+        shutil.copyfile(study.path, out / "spec.toml")
+
+
+def progress_bar(total: int, initial: int, show: bool, unit: str) -> Any:
+    """A tqdm bar over ``total`` items, ``initial`` done already (None unless ``show``)."""
     if not show:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="case")
+    return tqdm(total=total, initial=initial, unit=unit)
