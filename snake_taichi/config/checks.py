@@ -93,6 +93,10 @@ def _check_render(scene: Scene, source: str) -> None:
                 f"render.{name}",
                 f"got {value}; allowed: an even number of pixels (H.264 with yuv420p)",
             )
+    for name in ("camera_position", "camera_lookat"):
+        value = getattr(scene.render, name)
+        if value and (scene.dim != 3 or len(value) != 3):
+            _fail(source, f"render.{name}", f"got {list(value)}; allowed: 3 numbers, in a 3D scene")
     lo, hi = scene.render.range
     if (lo, hi) != (0.0, 0.0) and hi <= lo:
         _fail(source, "render.range", f"got {[lo, hi]}; allowed: [low, high] with high > low")

@@ -237,6 +237,19 @@ class Render:
     video_quality: int = spec(
         23, ge=0, le=51, doc="H.264 constant rate factor of swim.mp4: lower is larger and sharper"
     )
+    camera_position: tuple[float, ...] = spec(
+        (), unit="m", doc="3D: where the camera is; empty: in front of the domain (+z)"
+    )
+    camera_lookat: tuple[float, ...] = spec(
+        (), unit="m", doc="3D: the point the camera looks at; empty: the domain's centre"
+    )
+    fov: float = spec(45.0, unit="deg", gt=1.0, le=170.0, doc="3D: the camera's field of view")
+    slab: float = spec(
+        0.0,
+        unit="m",
+        ge=0.0,
+        doc="3D: draw the fluid within slab/2 of the look-at point's z (0: all of it)",
+    )
     plot_size: tuple[int, ...] = spec(
         (1200, 900),
         unit="px",

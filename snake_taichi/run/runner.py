@@ -121,10 +121,10 @@ class Runner:
         )
         self.frames = None
         if opts.render and scene.render.enabled:
-            from ..render.video import FrameWriter
+            from ..render.scene3d import frame_writer
 
             start = int(state.get("n_frames", 0)) if resume else 0
-            self.frames = FrameWriter(self.sim, run_dir, resume=resume, start_frame=start)
+            self.frames = frame_writer(self.sim, run_dir, resume=resume, start_frame=start)
             self.frame_times = Schedule(interval=1.0 / scene.render.fps, count=start)
         self.probes = None
         if scene.probes:
