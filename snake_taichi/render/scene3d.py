@@ -110,7 +110,6 @@ class FrameWriter3D(FrameWriter):
         stamp_text(img, text, 6, 6, scale=2 if self.cfg.height >= 120 else 1)
         return img
 
-
     def close(self) -> None:
         """Finish the video and free the window: a GGUI scene does not outlive a Taichi
         reset, and a later window would crash on it."""
