@@ -1,4 +1,5 @@
-"""Benchmark: 2D dam break and HD sea snake at 10k, 100k and 1M fluid particles.
+"""Benchmark: 2D dam break and HD sea snake at 10k, 100k and 1M fluid particles, and
+the HD snake restarted from a checkpoint after 5 s of swimming (at most 100k).
 
 Each case runs in a child process (clean peak memory, and a fresh or a warm Taichi
 offline cache for cold and warm compile times). Timing excludes compilation, syncs
@@ -25,8 +26,12 @@ from snake_taichi.config import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 SIZES = (10_000, 100_000, 1_000_000)
-QUICK = {"dam_break": 2000, "sea_snake_hd": 4000}  # --quick: about the coarsest each allows
-CASES = ("dam_break", "sea_snake_hd")
+SWIMMING = "sea_snake_hd_swimming"  # the HD snake restarted after SWIM_S of swimming
+QUICK = {"dam_break": 2000, "sea_snake_hd": 4000, SWIMMING: 4000}  # about the coarsest
+CASES = ("dam_break", "sea_snake_hd", SWIMMING)
+SWIM_S = {False: 5.0, True: 0.2}  # seconds swum before the restart (full, --quick)
+SWIM_MAX_N = 100_000  # the swim to the checkpoint costs ~4 min at 36k: no larger sizes
+CHECKPOINTS = ROOT / "renders" / "bench-checkpoints"
 FIELDS = (
     "case",
     "n_fluid",
@@ -50,7 +55,7 @@ def scene_for(case: str, n: int):
     """The case's preset, rescaled to about ``n`` fluid particles."""
     from snake_taichi.config import load_scene
 
-    path = ROOT / "scenes" / f"{case}.toml"
+    path = ROOT / "scenes" / f"{'sea_snake_hd' if case == SWIMMING else case}.toml"
     if case == "dam_break":
         dx = 0.05715 * math.sqrt(2.0 / n)  # column a x 2a
     else:
@@ -72,6 +77,10 @@ def child(
     t0 = time.perf_counter()
     scene = scene_for(case, n)
     sim = Simulation(scene, arch=arch, threads=threads)
+    if case == SWIMMING:  # the state it swims in: wake, bent body, frequent rebuilds
+        from snake_taichi.run import checkpoint
+
+        checkpoint.load(sim, Path(os.environ["BENCH_CHECKPOINT"]))
     sim.step()
     ti.sync()
     compile_s = time.perf_counter() - t0
@@ -230,6 +239,30 @@ def machine(before: float, after: float) -> dict[str, Any]:
     return {"cpu": cpu, "cpus": os.cpu_count(), "reference_ms": [before, after]}
 
 
+def swimming_checkpoint(n: int, quick: bool) -> Path:
+    """The HD snake's checkpoint after SWIM_S seconds at about ``n`` fluid particles,
+    made once (by the command line, in renders/bench-checkpoints) and kept."""
+    seconds = SWIM_S[quick]
+    folder = CHECKPOINTS / f"sea_snake_hd-n{n}-t{seconds:g}"
+    path = folder / "checkpoint.npz"
+    if path.exists():
+        return path
+    scene = scene_for(SWIMMING, n)
+    print(f"bench: swimming {seconds:g} s of sea_snake_hd at N={n} for the checkpoint", flush=True)
+    if folder.exists():
+        import shutil
+
+        shutil.rmtree(folder)  # a swim cut short
+    cmd = [sys.executable, "-m", "snake_taichi", "run", "sea_snake_hd", "--no-render",
+           "--set", f"fluid.spacing={scene.fluid.spacing!r}", "--duration", str(seconds),
+           "--out", str(folder)]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    if res.returncode != 0:
+        raise RuntimeError(f"the swim to the checkpoint failed: {res.stderr[-500:]}")
+    return path
+
+
 def run_child(
     case: str,
     n: int,
@@ -239,8 +272,11 @@ def run_child(
     block_steps: int,
     render: bool,
     cache: str,
+    checkpoint: Path | None = None,
 ) -> dict:
     env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": cache, "PYTHONPATH": str(ROOT)}
+    if checkpoint is not None:
+        env["BENCH_CHECKPOINT"] = str(checkpoint)
     args = [
         sys.executable,
         "-m",
@@ -308,6 +344,25 @@ def probe_markdown(probes: list[dict], rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def swimming_ratios(rows: list[dict]) -> list[str]:
+    """The swimming snake's cost per fluid particle-step over the dam break's (the
+    nearest size, the same threads, the same run): issue 23 asks for at most 1.25."""
+    out = []
+    for r in (r for r in rows if r["case"] == SWIMMING):
+        same = [d for d in rows if d["case"] == "dam_break" and d["threads"] == r["threads"]]
+        if same:
+            d = min(same, key=lambda d: abs(math.log(d["n_fluid"] / r["n_fluid"])))
+            ratio = d["particle_steps_per_s"] / r["particle_steps_per_s"]
+            out.append(
+                f"\nswimming snake / dam break, cost per fluid particle-step at "
+                f"{r['threads']} thread(s): {ratio:.2f} (N = {r['n_fluid']} against "
+                f"{d['n_fluid']}; the snake rebuilds its lists every "
+                f"{r['rebuild_every'] or float('nan'):.1f} steps, the dam break every "
+                f"{d['rebuild_every'] or float('nan'):.1f})"
+            )
+    return out
+
+
 def markdown(rows: list[dict], host: dict[str, Any]) -> str:
     head = (
         "| case | N fluid | threads | Mparticle-steps/s | ms/step | rebuild (every) | density "
@@ -327,6 +382,7 @@ def markdown(rows: list[dict], host: dict[str, Any]) -> str:
             f"{r['warm_compile_s']:.1f} | {r['peak_rss_mb']:.0f} | "
             f"{r['bytes_per_particle']:.0f} | {render} |"
         )
+    lines += swimming_ratios(rows)
     before, after = host["reference_ms"]
     lines += [
         "",
@@ -392,6 +448,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plan = [(case, n) for case in args.cases for n in ([QUICK[case]] if args.quick else args.sizes)]
+    plan = [(case, n) for case, n in plan if case != SWIMMING or n <= SWIM_MAX_N]
     for case, n in plan:  # every size a case allows, before any run starts
         try:
             scene_for(case, n)
@@ -402,9 +459,10 @@ def main(argv: list[str] | None = None) -> int:
     before = reference_ms()
     for case, n in plan:
         blocks, steps = (3, 5) if args.quick else ((3, 5) if n >= 1_000_000 else (5, 20))
+        start = swimming_checkpoint(n, args.quick) if case == SWIMMING else None
         for threads in args.threads:
             with tempfile.TemporaryDirectory() as cache:
-                cold = run_child(case, n, threads, args.arch, 1, 1, False, cache)
+                cold = run_child(case, n, threads, args.arch, 1, 1, False, cache, start)
                 res = run_child(
                     case,
                     n,
@@ -414,6 +472,7 @@ def main(argv: list[str] | None = None) -> int:
                     steps,
                     threads == args.threads[-1],
                     cache,
+                    start,
                 )
             res["cold_compile_s"] = cold["compile_s"]
             res["warm_compile_s"] = res.pop("compile_s")
