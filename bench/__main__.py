@@ -48,6 +48,8 @@ FIELDS = (
     "peak_rss_mb",
     "bytes_per_particle",
     "render_ms_per_frame",
+    "render_draw_ms",
+    "render_floor_ms",
 )
 
 
@@ -102,7 +104,9 @@ def child(
     pairs = zip(times, rebuilds, strict=True)
     clean = sorted(1e3 * t - r * rebuild_ms / block_steps for t, r in pairs)
     ms = clean[len(clean) // 2] + rebuild_ms * sum(rebuilds) / steps
-    render_ms = render_cost(sim) if render else None
+    render_ms = render_cost(sim) if render else {"render_ms_per_frame": None,
+                                                  "render_draw_ms": None,
+                                                  "render_floor_ms": None}  # fmt: skip
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     fields = field_bytes(sim)
     backend.reset()
@@ -120,7 +124,7 @@ def child(
         "compile_s": compile_s,
         "peak_rss_mb": rss / 2**20,
         "bytes_per_particle": fields / sim.ps.n,
-        "render_ms_per_frame": render_ms,
+        **render_ms,
     }
 
 
@@ -178,15 +182,20 @@ def stage_breakdown(sim, steps: int) -> dict[str, float]:
     return out
 
 
-def render_cost(sim, frames: int = 10) -> float | None:
-    """ms per 1280x720 frame (draw, readback, composite, PNG, H.264)."""
+def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
+    """ms per 1280x720 frame: the whole frame (draw, readback, composite, PNG, H.264),
+    the picture alone (draw and readback), and GGUI's floor in the same process, an
+    empty offscreen window's set_image and readback (issue 23, target 6)."""
     import dataclasses
+
+    import taichi as ti
 
     from snake_taichi.render.video import FrameWriter
     from snake_taichi.render.vulkan import vulkan_available
 
+    none = {"render_ms_per_frame": None, "render_draw_ms": None, "render_floor_ms": None}
     if not vulkan_available():
-        return None
+        return none
     scene = sim.scene
     sim.scene = dataclasses.replace(
         scene, render=dataclasses.replace(scene.render, width=1280, height=720, fps=1e9)
@@ -197,9 +206,26 @@ def render_cost(sim, frames: int = 10) -> float | None:
         for _ in range(frames):
             fw.write_frame()
         fw.close()
+        draw = []
+        for _ in range(frames):
+            t = time.perf_counter()
+            fw.render()
+            draw.append(1e3 * (time.perf_counter() - t))
+        # the same window (GGUI takes one per process): an empty image, set and read
+        image = ti.Vector.field(4, ti.u8, (1280, 720))
+        floor = []
+        for _ in range(frames + 1):
+            t = time.perf_counter()
+            fw.canvas.set_image(image)
+            fw.window.get_image_buffer_as_numpy()
+            floor.append(1e3 * (time.perf_counter() - t))
         ms = fw.ms_per_frame()
     sim.scene = scene
-    return ms
+    return {
+        "render_ms_per_frame": ms,
+        "render_draw_ms": statistics.median(draw),
+        "render_floor_ms": statistics.median(floor[1:]),
+    }
 
 
 def reference_ms(reps: int = 5) -> float:
@@ -383,6 +409,15 @@ def markdown(rows: list[dict], host: dict[str, Any]) -> str:
             f"{r['bytes_per_particle']:.0f} | {render} |"
         )
     lines += swimming_ratios(rows)
+    for r in rows:
+        if r.get("render_draw_ms") and r.get("render_floor_ms"):
+            lines.append(
+                f"\n{r['case']} at N = {r['n_fluid']}: a 1280 x 720 picture costs "
+                f"{r['render_draw_ms']:.1f} ms against GGUI's floor of "
+                f"{r['render_floor_ms']:.1f} ms ({r['render_draw_ms'] / r['render_floor_ms']:.2f}"
+                f" times; issue 23 asks for at most 2), {r['render_ms_per_frame']:.1f} ms with "
+                "PNG and H.264"
+            )
     before, after = host["reference_ms"]
     lines += [
         "",
