@@ -1,5 +1,6 @@
-"""Benchmark: 2D dam break and HD sea snake at 10k, 100k and 1M fluid particles, and
-the HD snake restarted from a checkpoint after 5 s of swimming (at most 100k).
+"""Benchmark: 2D dam break and HD sea snake at 10k, 100k and 1M fluid particles; the HD
+snake restarted from a checkpoint after 5 s of swimming, and the 3D dam break (both at
+most 100k).
 
 Each case runs in a child process (clean peak memory, and a fresh or a warm Taichi
 offline cache for cold and warm compile times). Timing excludes compilation, syncs
@@ -27,10 +28,10 @@ from snake_taichi.config import ConfigError
 ROOT = Path(__file__).resolve().parent.parent
 SIZES = (10_000, 100_000, 1_000_000)
 SWIMMING = "sea_snake_hd_swimming"  # the HD snake restarted after SWIM_S of swimming
-QUICK = {"dam_break": 2000, "sea_snake_hd": 4000, SWIMMING: 4000}  # about the coarsest
-CASES = ("dam_break", "sea_snake_hd", SWIMMING)
+QUICK = {"dam_break": 2000, "sea_snake_hd": 4000, SWIMMING: 4000, "dam_break_3d": 2000}
+CASES = ("dam_break", "sea_snake_hd", SWIMMING, "dam_break_3d")
+MAX_N = {SWIMMING: 100_000, "dam_break_3d": 100_000}  # larger: hours or more memory
 SWIM_S = {False: 5.0, True: 0.2}  # seconds swum before the restart (full, --quick)
-SWIM_MAX_N = 100_000  # the swim to the checkpoint costs ~4 min at 36k: no larger sizes
 CHECKPOINTS = ROOT / "renders" / "bench-checkpoints"
 FIELDS = (
     "case",
@@ -60,6 +61,8 @@ def scene_for(case: str, n: int):
     path = ROOT / "scenes" / f"{'sea_snake_hd' if case == SWIMMING else case}.toml"
     if case == "dam_break":
         dx = 0.05715 * math.sqrt(2.0 / n)  # column a x 2a
+    elif case == "dam_break_3d":
+        dx = (0.1 * 0.15 * 0.1 / n) ** (1.0 / 3.0)  # the preset's column
     else:
         dx = math.sqrt(3.0 * 1.2 / n)  # channel 3 m x 1.2 m
     return load_scene(path, [f"fluid.spacing={dx!r}", "render.enabled=false"])
@@ -190,7 +193,7 @@ def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
 
     import taichi as ti
 
-    from snake_taichi.render.video import FrameWriter
+    from snake_taichi.render.scene3d import frame_writer
     from snake_taichi.render.vulkan import vulkan_available
 
     none = {"render_ms_per_frame": None, "render_draw_ms": None, "render_floor_ms": None}
@@ -201,11 +204,10 @@ def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
         scene, render=dataclasses.replace(scene.render, width=1280, height=720, fps=1e9)
     )
     with tempfile.TemporaryDirectory() as tmp:
-        fw = FrameWriter(sim, Path(tmp))
+        fw = frame_writer(sim, Path(tmp))
         fw.write_frame()  # compiles the paint kernels; ms_per_frame leaves it out
         for _ in range(frames):
             fw.write_frame()
-        fw.close()
         draw = []
         for _ in range(frames):
             t = time.perf_counter()
@@ -219,6 +221,7 @@ def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
             fw.canvas.set_image(image)
             fw.window.get_image_buffer_as_numpy()
             floor.append(1e3 * (time.perf_counter() - t))
+        fw.close()  # after the measurements: a 3D writer frees its window here
         ms = fw.ms_per_frame()
     sim.scene = scene
     return {
@@ -370,22 +373,28 @@ def probe_markdown(probes: list[dict], rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def swimming_ratios(rows: list[dict]) -> list[str]:
-    """The swimming snake's cost per fluid particle-step over the dam break's (the
-    nearest size, the same threads, the same run): issue 23 asks for at most 1.25."""
+def case_ratios(rows: list[dict]) -> list[str]:
+    """The swimming snake's and the 3D dam break's cost per fluid particle-step over the
+    2D dam break's (the nearest size, the same threads, the same run); issue 23 asks
+    for at most 1.25 for the swimmer."""
     out = []
-    for r in (r for r in rows if r["case"] == SWIMMING):
+    for r in (r for r in rows if r["case"] in (SWIMMING, "dam_break_3d")):
         same = [d for d in rows if d["case"] == "dam_break" and d["threads"] == r["threads"]]
-        if same:
-            d = min(same, key=lambda d: abs(math.log(d["n_fluid"] / r["n_fluid"])))
-            ratio = d["particle_steps_per_s"] / r["particle_steps_per_s"]
-            out.append(
-                f"\nswimming snake / dam break, cost per fluid particle-step at "
-                f"{r['threads']} thread(s): {ratio:.2f} (N = {r['n_fluid']} against "
-                f"{d['n_fluid']}; the snake rebuilds its lists every "
-                f"{r['rebuild_every'] or float('nan'):.1f} steps, the dam break every "
-                f"{d['rebuild_every'] or float('nan'):.1f})"
+        if not same:
+            continue
+        d = min(same, key=lambda d: abs(math.log(d["n_fluid"] / r["n_fluid"])))
+        ratio = d["particle_steps_per_s"] / r["particle_steps_per_s"]
+        what = "swimming snake" if r["case"] == SWIMMING else "3D dam break"
+        line = (
+            f"\n{what} / dam break, cost per fluid particle-step at {r['threads']} "
+            f"thread(s): {ratio:.2f} (N = {r['n_fluid']} against {d['n_fluid']}"
+        )
+        if r["case"] == SWIMMING:
+            line += (
+                f"; the snake rebuilds its lists every {r['rebuild_every'] or float('nan'):.1f}"
+                f" steps, the dam break every {d['rebuild_every'] or float('nan'):.1f}"
             )
+        out.append(line + ")")
     return out
 
 
@@ -408,7 +417,7 @@ def markdown(rows: list[dict], host: dict[str, Any]) -> str:
             f"{r['warm_compile_s']:.1f} | {r['peak_rss_mb']:.0f} | "
             f"{r['bytes_per_particle']:.0f} | {render} |"
         )
-    lines += swimming_ratios(rows)
+    lines += case_ratios(rows)
     for r in rows:
         if r.get("render_draw_ms") and r.get("render_floor_ms"):
             lines.append(
@@ -483,7 +492,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plan = [(case, n) for case in args.cases for n in ([QUICK[case]] if args.quick else args.sizes)]
-    plan = [(case, n) for case, n in plan if case != SWIMMING or n <= SWIM_MAX_N]
+    plan = [(case, n) for case, n in plan if n <= MAX_N.get(case, n)]
     for case, n in plan:  # every size a case allows, before any run starts
         try:
             scene_for(case, n)
