@@ -14,6 +14,11 @@ Summary definitions (written to run.json):
 - ``cost_of_transport``: mean_power / (M |U|), the actuation's energy per unit body
   mass and distance (Schmidt-Nielsen 1972, Science 177, 222), J/(kg m); M is the
   chain's mass (per metre of depth in 2D, as the power is);
+- ``wave_speed``: V = f lambda, the body wave's speed from head to tail, m/s, with
+  lambda = spacing 2 pi / phase_lag the wave's length along the chain (negative for a
+  reversed wave, none for a standing one);
+- ``slip_ratio``: U / V (Gray 1933; Carling, Williams & Bowtell 1998 report 0.77 for
+  a 2D anguilliform swimmer), positive when the body swims against its wave;
 - ``reynolds``: Re = U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2))
   (Monaghan 2005) and L the body length from head rim to tail rim.
 
@@ -44,6 +49,8 @@ SUMMARY_KEYS = (  # what the summary holds (module docstring)
     "strouhal",
     "mean_power",
     "cost_of_transport",
+    "wave_speed",
+    "slip_ratio",
     "reynolds",
 )
 BALL_COLUMNS = ("t", "ball", "x", "y", "vx", "vy", "fluid_fx", "fluid_fy", "act_fx", "act_fy")
@@ -110,6 +117,10 @@ def summary(
         out["stride_length"] = u / f / length
         out["strouhal"] = f * 2 * amp / u if u != 0 else None
     out["reynolds"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
+    g = chain.body.gait
+    if f > 0 and g.phase_lag != 0:
+        out["wave_speed"] = f * chain.body.spacing * 2 * math.pi / g.phase_lag
+        out["slip_ratio"] = u / out["wave_speed"]
     body_mass = chain.mass * len(chain.radii)
     out["cost_of_transport"] = out["mean_power"] / (body_mass * abs(u)) if u != 0 else None
     return out

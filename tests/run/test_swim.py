@@ -52,6 +52,10 @@ def test_summary_of_a_known_swimmer() -> None:
     assert s["reynolds"] == pytest.approx(u * length / der.nu_eff, rel=1e-12)
     body_mass = chain.mass * scene.bodies[0].count
     assert s["cost_of_transport"] == pytest.approx(s["mean_power"] / (body_mass * u), rel=1e-12)
+    body = scene.bodies[0]  # the wave: spacing 2 pi / lag along the body, f of them a second
+    wave = f * body.spacing * 2 * math.pi / body.gait.phase_lag
+    assert s["wave_speed"] == pytest.approx(wave, rel=1e-12)
+    assert s["slip_ratio"] == pytest.approx(u / wave, rel=1e-12)
 
 
 def test_summary_drops_the_settling_cycles() -> None:
@@ -78,3 +82,16 @@ def test_summary_of_a_swimmer_that_does_not_move() -> None:
     s = summary(thrust, tail, chain, der, settle_cycles=1.0)
     assert s["mean_speed"] == 0.0 and s["strouhal"] is None and s["reynolds"] == 0.0
     assert s["cost_of_transport"] is None
+
+
+def test_a_standing_and_a_reversed_wave_have_no_and_a_negative_wave_speed() -> None:
+    for lag, sign in ((0.0, None), (-0.5236, -1.0)):
+        scene = preset("sea_snake", bodies__0__gait__phase_lag=lag)
+        der = derive(scene)
+        chain = make_chain(scene.bodies[0], der.mass)
+        thrust, tail = _trajectory(-0.1, 0.05, 1.0, cycles=3, settle=1.0)
+        s = summary(thrust, tail, chain, der, settle_cycles=1.0)
+        if sign is None:
+            assert s["wave_speed"] is None and s["slip_ratio"] is None
+        else:  # backwards along a tail-to-head wave: a positive slip, as forwards
+            assert s["wave_speed"] < 0 and s["slip_ratio"] > 0
