@@ -11,7 +11,6 @@ from collections.abc import Mapping
 import numpy as np
 import taichi as ti
 
-from ..config.chain import gait_envelope
 from ..config.derived import VISCOUS_DT, derive
 from ..config.schema import Scene
 from ..setup.chain import make_chain
@@ -252,12 +251,6 @@ class Simulation:
             cols, _ = metaball_columns(chains, self.der, self.layout.owner, self.layout.link)
             self.bodies.set_gait_columns(cols)
         self.scene = scene
-
-    def set_force_gait(self, amplitude: float, frequency: float, phase_lag: float) -> None:
-        """Change the force gait of every chain while running (the live window)."""
-        if self.bodies.active:
-            envelope = np.concatenate([gait_envelope(c) for c in self.scene.bodies])
-            self.bodies.set_force_gait(envelope * amplitude, frequency, phase_lag)
 
     def vorticity(self) -> np.ndarray:
         """(N,) vorticity omega_z of the fluid particles (0 elsewhere, and in 3D), 1/s."""

@@ -136,10 +136,3 @@ class Actuation:
             field = getattr(self, name)
             dtype = np.float32 if field.dtype == ti.f32 else np.int32
             field.from_numpy(np.asarray(cols[name], dtype=dtype))
-
-    def set_force_gait(self, amplitudes: np.ndarray, frequency: float, phase_lag: float) -> None:
-        """The force gait's A_i (m, per metaball), frequency (Hz) and phase lag (rad)."""
-        self.amplitude.from_numpy(np.asarray(amplitudes, dtype=np.float32))
-        self.gait_omega.fill(2 * math.pi * frequency)
-        idx = np.arange(self.n) - self.first.to_numpy()
-        self.phase.from_numpy((-idx * phase_lag).astype(np.float32))
