@@ -112,8 +112,7 @@ class LiveSession:
 
     def reset(self) -> None:
         """Back to the starting state, with the gait now in use."""
-        self.sim.set_state(self.start_state)
-        self.sim.set_gait(self.scene)
+        self.sim.set_state(self.start_state)  # the state only: the gait in use stays
         self.stats.reset()
         self.at_end = False
         if self.runner is not None:  # rows start again from t = 0; changes.csv says when
@@ -137,8 +136,8 @@ class LiveSession:
         self._keys()
         if not self.paused and not self.at_end:
             self._advance()
-        self.numbers = self.stats.update(self.sim.t, self.sim.metaballs(), self._frequency())
-        self.live.draw()
+        balls = self.live.draw()  # the metaballs it drew: one readback a frame
+        self.numbers = self.stats.update(self.sim.t, balls, self._frequency())
         if not self.collapsed:
             self._panel()
             self._draw_plot()

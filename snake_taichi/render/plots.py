@@ -69,11 +69,7 @@ def plot_thrust(run_dir: Path, scene: Scene) -> None:
     ax[2].plot(tt[:n], rel, color="C2")
     ax[2].set_ylabel("tail transverse [m]")
     ax[2].set_xlabel("t [s]")
-    for a in ax:
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(run_dir / "thrust.png", dpi=DPI)
-    plt.close(fig)
+    _save(fig, ax, run_dir / "thrust.png")
 
 
 def plot_diagnostics(run_dir: Path, scene: Scene) -> None:
@@ -106,10 +102,15 @@ def plot_diagnostics(run_dir: Path, scene: Scene) -> None:
         ax[2].set_xlabel("pressure [Pa]")
         ax[2].set_ylabel("depth [m]")
         ax[2].legend()
-    for a in ax:
+    _save(fig, ax, run_dir / "diagnostics.png")
+
+
+def _save(fig, axes, path: Path) -> None:
+    """Grid every panel, lay the figure out, write it and free it."""
+    for a in axes:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(run_dir / "diagnostics.png", dpi=DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
