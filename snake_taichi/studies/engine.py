@@ -8,6 +8,7 @@ started return at once, and the finished ones keep their rows.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import threading
@@ -102,7 +103,7 @@ class Engine:
         cases stop, their rows still come, and :attr:`stopped` is set."""
         from distributed import wait
 
-        waiting = [Case(**{**c.__dict__, "stop_event": self.stop_name}) for c in cases]
+        waiting = [dataclasses.replace(c, stop_event=self.stop_name) for c in cases]
         futures: dict[Any, Case] = {}
         with _Interrupt() as interrupt:
             while waiting or futures:

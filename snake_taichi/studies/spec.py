@@ -6,6 +6,7 @@ before any case runs: the command line prints it as one line and exits with 2.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import operator
@@ -289,14 +290,14 @@ def load_study(path: str | Path, kind: str) -> Study:
     _validated(study, {}, "set")
     if kind == "sweep":
         cases, swept = _sweep_cases(path, data)
-        study = Study(**{**study.__dict__, "cases": tuple(cases), "swept": tuple(swept)})
+        study = dataclasses.replace(study, cases=tuple(cases), swept=tuple(swept))
         for i, case in enumerate(cases):
             _validated(study, case, f"case {i}")
         return study
     if "optimise" not in data:
         raise _fail(path, "optimise", "missing; allowed: an [optimise] table")
     opt = _optimiser(path, data["optimise"])
-    study = Study(**{**study.__dict__, "optimiser": opt, "swept": tuple(opt.params)})
+    study = dataclasses.replace(study, optimiser=opt, swept=tuple(opt.params))
     for corner in ([0.0] * len(opt.params), [1.0] * len(opt.params), [0.5] * len(opt.params)):
         _validated(study, opt.values(corner), "optimise.params")
     return study
