@@ -71,3 +71,38 @@ def rest_length(centres: np.ndarray, radii: np.ndarray) -> float:
 def body_length(body: Body) -> float:
     """Body length L of the chain that ``body`` starts as, m."""
     return rest_length(chain_centres(body), np.asarray(body_radii(body)))
+
+
+# the fluid beside a moving body runs up to about twice its speed: 2 U at a cylinder's
+# shoulders in potential flow; 1.66 m/s of fluid against 0.73 m/s of the fastest
+# metaball in the HD snake at t = 5 s (bench checkpoint)
+FLUID_OVER_BODY = 2.0
+
+
+def fluid_speed(body: Body) -> float:
+    """The fastest fluid speed a body's commanded motion should raise, m/s."""
+    return FLUID_OVER_BODY * commanded_speed(body)
+
+
+def commanded_speed(body: Body) -> float:
+    """The fastest speed a body's prescribed motion commands, m/s (for c0 and Ma).
+
+    Towed: |U| + A 2 pi f. Force gait: the largest metaball amplitude times omega (the
+    lateral speed of the wave it drives). Curvature gait: a joint-curvature wave
+    kappa sin(omega t - k s) with k = phase_lag / spacing bends the midline by about
+    kappa / k^2 (kappa L^2 / 8 for a standing wave, a uniformly bent body's sagitta),
+    at speed omega times that. The fluid beside the body runs up to FLUID_OVER_BODY
+    times faster (``fluid_speed``).
+    """
+    if body.motion == "towed":
+        u = float(np.linalg.norm(body.tow_velocity))
+        return u + body.tow_amplitude * 2 * math.pi * body.tow_frequency
+    g = body.gait
+    omega = 2 * math.pi * g.frequency
+    env = float(np.max(np.abs(np.asarray(gait_envelope(body)))))
+    if g.mode in ("force", "prescribed"):
+        return g.amplitude * env * omega
+    length = body.spacing * max(body.count - 1, 1)
+    k = abs(g.phase_lag) / body.spacing
+    reach = length * length / 8 if k == 0 else min(1 / (k * k), length * length / 8)
+    return g.curvature * env * reach * omega

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .chain import fluid_speed
 from .schema import Scene
 
 SOUND_SPEED_FACTOR = 10.0  # c0 = 10 U_ref keeps |rho/rho0 - 1| ~ (U/c0)^2 ~ 1% (Monaghan 1994)
@@ -40,6 +41,16 @@ class Derived:
         return self.nu + self.nu_art
 
 
+def reference_speed(scene: Scene) -> float:
+    """U_ref, m/s: ``sph.reference_speed``, or when 0 the fastest fluid speed the
+    bodies' gaits and tows will raise (``fluid_speed``: twice the speed they command),
+    or 1 m/s without a moving body."""
+    if scene.sph.reference_speed > 0:
+        return scene.sph.reference_speed
+    fastest = max((fluid_speed(b) for b in scene.bodies), default=0.0)
+    return fastest if fastest > 0 else 1.0
+
+
 def derive(scene: Scene) -> Derived:
     """Compute :class:`Derived` for a validated scene."""
     dim = scene.dim
@@ -47,7 +58,7 @@ def derive(scene: Scene) -> Derived:
     dx = scene.fluid.spacing
     h = sph.h_factor * dx
     rho0 = scene.fluid.rest_density
-    c0 = sph.sound_speed if sph.sound_speed > 0 else SOUND_SPEED_FACTOR * sph.reference_speed
+    c0 = sph.sound_speed if sph.sound_speed > 0 else SOUND_SPEED_FACTOR * reference_speed(scene)
     nu_art = sph.alpha * h * c0 / (ART_VISC_FACTOR * (dim + 2))
     return Derived(
         dim=dim,

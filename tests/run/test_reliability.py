@@ -1,11 +1,16 @@
 """Blow-ups stop cleanly; runs are reproducible; interrupted runs resume exactly."""
 
 import json
+import math
 import os
 import subprocess
 import sys
 
-from conftest import ROOT, SCENES
+import pytest
+from conftest import ROOT, SCENES, preset
+
+from snake_taichi.config import derive
+from snake_taichi.config.chain import commanded_speed
 
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 
@@ -91,3 +96,28 @@ def test_check_prints_derived_quantities() -> None:
     ):
         assert word in res.stdout
     assert "Starting on arch" not in res.stdout  # check allocates nothing, starts no backend
+    # the HD snake's c0 = 6 m/s is under 10 times the fluid speed its gait will raise
+    line = next(x for x in res.stdout.splitlines() if x.startswith("body 0 speed"))
+    assert "m/s commanded" in line and "raise sph.sound_speed" in line
+
+
+def test_c0_follows_the_gait_when_no_reference_speed_is_given() -> None:
+    """reference_speed = 0: U_ref is twice the fastest speed the gait commands (force
+    gait: A omega at the tail; a tow: |U| + A omega), and 1 m/s without bodies."""
+    snake = preset("sea_snake", sph__reference_speed=0.0)
+    g = snake.bodies[0].gait
+    assert derive(snake).c0 == pytest.approx(10 * 2 * g.amplitude * 2 * math.pi * g.frequency)
+    tow = preset(
+        "towed_cylinder",
+        sph__reference_speed=0.0,
+        bodies__0__tow_amplitude=0.01,
+        bodies__0__tow_frequency=0.5,
+    )
+    assert derive(tow).c0 == pytest.approx(10 * 2 * (0.1 + 0.01 * math.pi))
+    assert derive(preset("fluid_box", sph__reference_speed=0.0)).c0 == pytest.approx(10.0)
+    assert derive(preset("sea_snake", sph__reference_speed=0.3)).c0 == pytest.approx(3.0)
+    # a curvature wave kappa sin(omega t - k s) bends the midline by ~kappa / k^2
+    hd = preset("sea_snake_hd").bodies[0]
+    k = hd.gait.phase_lag / hd.spacing
+    want = hd.gait.curvature / k**2 * 2 * math.pi * hd.gait.frequency
+    assert commanded_speed(hd) == pytest.approx(want)
