@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--out", default="renders/vorticity", help="a new folder")
     args = parser.parse_args()
     sets = {"run.duration": 0.3, "fluid.spacing": 0.025} if args.tiny else {"run.duration": 10.0}
-    every = 40 if args.tiny else 2000  # steps between snapshots
+    every = 20 if args.tiny else 2000  # steps between snapshots
     st.run("towed_cylinder", out=args.out, set=sets, snapshots=every)
     run = st.open_run(args.out)  # the same folder, read from disk
     snaps, times = [], []

@@ -117,4 +117,12 @@ def test_validate_runs_the_towed_cylinder(tmp_path, capsys) -> None:
     (r,) = json.loads((out / "towed_cylinder.json").read_text())["results"]
     assert r["resolution"] == 4 and r["exit"] == 0 and r["reynolds"] == pytest.approx(20.0)
     assert r["error"] == pytest.approx(r["drag_coefficient"] / 2.05 - 1.0)
+    parts = r["drag_coefficient_pressure"] + r["drag_coefficient_viscous"]
+    assert parts == pytest.approx(r["drag_coefficient"], rel=1e-5)
     assert "vs 2.05" in capsys.readouterr().out
+    # a channel 1.5 times as long and as wide, the cylinder at the same relative place
+    wide = tmp_path / "wide"
+    assert main([*args, "--domain-scale", "1.5", "--out", str(wide)]) == 0
+    config = (wide / "d_over_4" / "config.toml").read_text()
+    assert "upper = [4.5, 3.0]" in config and "head = [1.125, 1.5]" in config
+    assert main([*args, "--domain-scale", "-1", "--out", str(tmp_path / "bad")]) == 2

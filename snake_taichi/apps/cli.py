@@ -115,7 +115,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ..config.derived import derive, run_time_estimate
+    from ..config.derived import derive, reference_speed, run_time_estimate
     from ..run.mach import MACH_LIMIT
     from ..setup.layout import estimate_counts, memory_estimate
 
@@ -139,9 +139,11 @@ def cmd_check(args: argparse.Namespace) -> int:
         ("sound speed c0", f"{der.c0:g} m/s (P0 = {der.p0:.4g} Pa)"),
         (
             "mach number",
-            f"{scene.sph.reference_speed / der.c0:.3g} at sph.reference_speed; a run warns "
-            f"when the fluid passes {MACH_LIMIT:g} c0 = {MACH_LIMIT * der.c0:.3g} m/s for long",
+            f"{reference_speed(scene) / der.c0:.3g} at U_ref = {reference_speed(scene):.3g} m/s; "
+            f"a run warns when the fluid passes {MACH_LIMIT:g} c0 = {MACH_LIMIT * der.c0:.3g} m/s "
+            "for long",
         ),
+        *_body_speed_rows(scene, der.c0, MACH_LIMIT),
         ("viscosity", f"nu = {der.nu:g} m^2/s, artificial {der.nu_art:.3g} m^2/s"),
         (
             "time step",
@@ -155,6 +157,29 @@ def cmd_check(args: argparse.Namespace) -> int:
     for k, v in rows:
         print(f"{k:<{width}}  {v}")
     return 0
+
+
+def _body_speed_rows(scene, c0: float, limit: float) -> list[tuple[str, str]]:
+    """``check``'s line per body: the speed its gait or tow commands, and its Ma."""
+    from ..config.chain import commanded_speed, fluid_speed
+
+    rows = []
+    for k, body in enumerate(scene.bodies):
+        u, uf = commanded_speed(body), fluid_speed(body)
+        note = ""
+        if uf > limit * c0:
+            note = (
+                f"; over {limit:g}: the density will err by ~{100 * (uf / c0) ** 2:.0f}%, "
+                f"raise sph.sound_speed to at least {uf / limit:.3g} m/s"
+            )
+        rows.append(
+            (
+                f"body {k} speed",
+                f"{u:.3g} m/s commanded, the fluid beside it up to ~{uf:.3g} m/s: "
+                f"Ma = {uf / c0:.2g}{note}",
+            )
+        )
+    return rows
 
 
 def cmd_scenes(args: argparse.Namespace) -> int:
@@ -218,8 +243,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
             args.resolutions,
             "allowed: whole numbers >= 2, comma separated (particles across the column)",
         )
-    case = run_convergence if args.case == "dam_break" else run_towed_cylinder
-    return case(resolutions, args.out, args.arch, args.threads, args.duration)
+    if args.domain_scale <= 0 or (args.case == "dam_break" and args.domain_scale != 1.0):
+        raise ConfigError(
+            "--domain-scale",
+            str(args.domain_scale),
+            "allowed: > 0, with --case towed_cylinder only",
+        )
+    if args.case == "dam_break":
+        return run_convergence(resolutions, args.out, args.arch, args.threads, args.duration)
+    return run_towed_cylinder(
+        resolutions, args.out, args.arch, args.threads, args.duration, args.domain_scale
+    )
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -312,6 +346,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--resolutions",
         default="10,20,40",
         help="particles across the column width a (or the cylinder D), comma separated",
+    )
+    p.add_argument(
+        "--domain-scale",
+        type=float,
+        default=1.0,
+        help="towed_cylinder: the channel this many times as long and as wide",
     )
     p.set_defaults(func=cmd_validate)
     return parser

@@ -42,7 +42,10 @@ def sliders(scene: Scene) -> list[Slider]:
             lag,
             Slider("heading_gain", "heading gain [1/(m rad)]", 0.0, 4.0 * max(g.heading_gain, 1.0)),
         ]
-    return [Slider("amplitude", "amplitude [m]", 0.0, 4.0 * max(g.amplitude, 0.01)), freq, lag]
+    amp = Slider("amplitude", "amplitude [m]", 0.0, 4.0 * max(g.amplitude, 0.01))
+    if g.mode == "prescribed":  # the midline's envelope; a change the links cannot take is refused
+        return [amp, Slider("head_amplitude", "head amplitude", 0.0, 1.0), freq, lag]
+    return [amp, freq, lag]
 
 
 def gait_value(scene: Scene, key: str) -> float:

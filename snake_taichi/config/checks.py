@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 import typing
 
+import numpy as np
+
 from ..errors import ConfigError
-from .chain import body_length, body_radii, chain_centres
+from .chain import body_length, body_radii, chain_centres, gait_envelope
 from .derived import PERIODIC_RADII, SUPPORT, list_radius
 from .probe_checks import check_probes
 from .schema import WALL_NAMES, Body, Scene
@@ -173,12 +175,12 @@ def _check_motion(scene: Scene, body: Body, key: str, source: str) -> None:
     g = body.gait
     towing = any(body.tow_velocity) or body.tow_amplitude > 0 or body.tow_frequency > 0
     if body.motion == "free":
-        if towing:
+        if towing or body.tow_ramp > 0:
             _fail(
                 source,
                 f"{key}.motion",
-                'got "free" with tow_velocity, tow_amplitude or tow_frequency set; allowed: '
-                '"towed", or no tow keys',
+                'got "free" with tow_velocity, tow_amplitude, tow_frequency or tow_ramp set; '
+                'allowed: "towed", or no tow keys',
             )
         return
     if len(body.tow_velocity) != scene.dim:
@@ -239,8 +241,49 @@ def _check_body_geometry(scene: Scene, body: Body, key: str, source: str) -> Non
                 )
 
 
+def _check_prescribed(body: Body, key: str, source: str) -> None:
+    """A prescribed midline needs an amplitude, a straight start, no heading hold, and
+    links long enough for it: each link keeps its length, so neighbours' lateral
+    displacements may differ by less than it."""
+    g = body.gait
+    if g.amplitude <= 0:
+        _fail(
+            source,
+            f"{key}.gait.amplitude",
+            'got 0 with gait.mode = "prescribed"; allowed: > 0 m (the tail\'s lateral '
+            "amplitude; gait.head_amplitude sets the envelope's head end)",
+        )
+    if body.count < 2:
+        _fail(source, f"{key}.count", 'got 1 with gait.mode = "prescribed"; allowed: >= 2')
+    for name, bad, allowed in (
+        ("start", g.start != "ramp", '"ramp" (the body starts straight)'),
+        ("heading_gain", g.heading_gain > 0, "0 (the yaw of a prescribed body is free)"),
+    ):
+        if bad:
+            _fail(
+                source,
+                f"{key}.gait.{name}",
+                f'got {getattr(g, name)!r} with mode = "prescribed"; allowed: {allowed}',
+            )
+    amps = g.amplitude * gait_envelope(body)
+    phase = np.linspace(0.0, 2 * np.pi, 97)[:, None] - g.phase_lag * np.arange(body.count)
+    lateral = amps * np.sin(phase)
+    worst = float(np.abs(np.diff(lateral, axis=1)).max())
+    if worst >= 0.9 * body.spacing:
+        _fail(
+            source,
+            f"{key}.gait.amplitude",
+            f"got {g.amplitude:g}: neighbours' lateral displacements differ by up to "
+            f"{worst:.3g} m against links {body.spacing:g} m long; allowed: under 0.9 "
+            "times the spacing (a smaller amplitude or phase_lag)",
+        )
+
+
 def _check_gait(body: Body, key: str, source: str) -> None:
     g = body.gait
+    if g.mode == "prescribed":
+        _check_prescribed(body, key, source)
+        return
     if g.mode == "force":
         if g.heading_gain > 0:
             _fail(

@@ -99,7 +99,13 @@ class SPH:
     delta: float = spec(0.1, ge=0.0, le=1.0, doc="delta-SPH diffusion (continuity only)")
     gamma: float = spec(7.0, gt=0.0, doc="Tait exponent")
     sound_speed: float = spec(0.0, unit="m/s", ge=0.0, doc="c0; 0 derives 10 * reference_speed")
-    reference_speed: float = spec(1.0, unit="m/s", gt=0.0, doc="U_ref for c0 = 10 U_ref")
+    reference_speed: float = spec(
+        0.0,
+        unit="m/s",
+        ge=0.0,
+        doc="U_ref for c0 = 10 U_ref (Ma = 0.1); 0: twice the fastest speed the bodies' "
+        "gait or tow commands, the fluid's speed beside them (1 m/s without bodies)",
+    )
     alpha: float = spec(0.05, ge=0.0, le=2.0, doc="Monaghan (1992) artificial viscosity")
     viscosity: float = spec(0.0, unit="m^2/s", ge=0.0, doc="kinematic viscosity nu (Morris 1997)")
     gravity: tuple[float, ...] = spec(
@@ -108,6 +114,13 @@ class SPH:
     clamp_negative_pressure: bool = spec(False, doc="set P < 0 to 0 (free surfaces)")
     background_pressure: float = spec(
         0.0, unit="Pa", ge=0.0, doc="P_b added to the Tait pressure (closed flows)"
+    )
+    body_velocity: str = spec(
+        "extrapolated",
+        choices=("extrapolated", "rigid"),
+        doc="the velocity a metaball's boundary particle shows the fluid's viscous terms: "
+        "extrapolated, 2 v_b minus the fluid's Shepard mean around it (no-slip at the rim, "
+        "Adami et al. 2012 eqs. 22-23), or rigid, v_b itself (Akinci et al. 2012)",
     )
     neighbour_skin: float = spec(
         0.1, ge=0.0, le=1.0, doc="Verlet list radius (1 + skin) x support; 0 rebuilds every step"
@@ -128,10 +141,22 @@ class Time:
 @dataclass(frozen=True)
 class Gait:
     """The undulation: the paper's harmonic transverse force F_i = -A m w^2 sin(w t + theta_i)
-    (mode "force"), or a travelling wave of joint curvature (mode "curvature")."""
+    (mode "force"), a travelling wave of joint curvature (mode "curvature"), or a
+    midline whose lateral displacement A_i sin(w t + theta_i) is prescribed exactly,
+    the body's translation and yaw free (mode "prescribed")."""
 
-    mode: str = spec("force", choices=("force", "curvature"), doc="what the gait drives")
-    amplitude: float = spec(0.05, unit="m", ge=0.0, doc="A (at the tail; force mode)")
+    mode: str = spec(
+        "force",
+        choices=("force", "curvature", "prescribed"),
+        doc="what the gait drives: a force, the joints' curvature, or the midline itself",
+    )
+    amplitude: float = spec(
+        0.05,
+        unit="m",
+        ge=0.0,
+        doc="A at the tail: the force's amplitude (force mode) or the midline's lateral "
+        "amplitude (prescribed mode)",
+    )
     curvature: float = spec(
         0.0, unit="1/m", ge=0.0, doc="curvature amplitude kappa at the tail (curvature mode)"
     )
@@ -196,6 +221,13 @@ class Body:
         0.0, unit="m", ge=0.0, doc="towed: in-line oscillation A sin(2 pi f t) along U"
     )
     tow_frequency: float = spec(0.0, unit="Hz", ge=0.0, doc="towed: the oscillation's f")
+    tow_ramp: float = spec(
+        0.0,
+        unit="s",
+        ge=0.0,
+        doc="towed: U grows as sin^2(pi t / 2 T) over T (0: an impulsive start, whose "
+        "pressure pulse is rho0 c0 U)",
+    )
     gait: Gait = field(default_factory=Gait)
 
 

@@ -52,6 +52,7 @@ class FluidModel:
         self.clamp = scene.sph.clamp_negative_pressure
         self.pb = scene.sph.background_pressure  # Pa
         self.no_slip = scene.domain.walls.slip == "no_slip"
+        self.body_no_slip = scene.sph.body_velocity == "extrapolated"
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
@@ -117,6 +118,17 @@ class FluidModel:
             acc[2 + a] += nb["v"][a] * w
 
     @ti.func
+    def _body_task(
+        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
+    ):
+        w = self.kernel.w(r)
+        if ti.static(not fluid_j):
+            w = ti.select(self.ps.kind[j] == FLUID, w, 0.0)
+        acc[0] += w
+        for a in ti.static(range(self.dim)):
+            acc[1 + a] += nb["v"][a] * w
+
+    @ti.func
     def _continuity_visit(self, i, part: ti.template()):
         d = 0.0
         self.grid.for_each_pair_staged(
@@ -162,6 +174,8 @@ class FluidModel:
                 ps.pr[i] = ps.p[i] * irho * irho
             if ps.kind[i] != WALL:
                 ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
+        if ti.static(self.body_no_slip):
+            self._extrapolate_body_velocity()
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -179,14 +193,41 @@ class FluidModel:
                 ps.pr[i] = p * irho * irho
                 ps.vw[i] = vw
 
+    @ti.func
+    def _extrapolate_body_velocity(self):
+        """No-slip at a metaball's rim: its boundary particle b shows the viscous terms
+        vw_b = 2 v_b - v~, with v~ the Shepard mean of the fluid's velocity around b
+        (Adami, Hu & Adams 2012, eqs. 22-23, with the wall moving at v_b), so the fluid's
+        velocity runs linearly through v_b at the rim rather than stepping to it."""
+        ps = self.ps
+        for i in range(ps.n):
+            if ps.kind[i] == BODY:
+                acc = ti.Vector.zero(ti.f32, 1 + self.dim)
+                self.grid.for_each_neighbour(i, self._body_task, acc, ("v",))
+                vw = ps.v[i]
+                if acc[0] > 0.0:
+                    for a in ti.static(range(self.dim)):
+                        vw[a] = 2.0 * ps.v[i][a] - acc[1 + a] / acc[0]
+                ps.vw[i] = vw
+
     # ------------------------------------------------------------ forces
     @ti.func
-    def pair_accel(self, i, j, nb: ti.template(), rij, r, fluid_j: ti.template()):
+    def pair_accel(
+        self,
+        i,
+        j,
+        nb: ti.template(),
+        rij,
+        r,
+        fluid_j: ti.template(),
+        pressure: ti.template(),
+    ):
         """Acceleration of fluid particle i due to particle j (any kind), m/s^2.
 
         Branch-free (kinds chosen with selects), so that the neighbour loop vectorises;
         zero for j = i and outside the support, where grad W vanishes. With ``fluid_j``
-        (static) j's kind and mass are known and not gathered.
+        (static) j's kind and mass are known and not gathered. With ``pressure``
+        (static) only the pressure term: the rest is the viscous part.
         """
         ps = self.ps
         rho_i, p_i = ps.rho[i], ps.p[i]
@@ -207,24 +248,25 @@ class FluidModel:
         inv_r2e = inv * rs * rsum
         mj = self.mass_of(j, fluid_j)
         res = -mj * pterm * gw
-        vij = ps.v[i] - nb["vw"]
-        visc = mj
-        if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
-            visc = ti.select(kj == WALL, 0.0, mj)
-        if ti.static(self.alpha > 0.0):
-            mu = self.h * ti.min(vij.dot(rij), 0.0) * inv_r2e
-            pi_ij = -self.alpha * self.c0 * mu * 2.0 * (inv * rs * s2)  # / mean density
-            res += -visc * pi_ij * gw
-        if ti.static(self.nu > 0.0):
-            coef = self.nu * rsum * (inv_j * rs * s2 * rsum) / rho_i  # nu rsum / (rho_i rho_j)
-            res += visc * coef * rij.dot(gw) * inv_r2e * vij
+        if ti.static(not pressure):
+            vij = ps.v[i] - nb["vw"]
+            visc = mj
+            if ti.static(not self.no_slip):  # free slip: no viscous terms with walls
+                visc = ti.select(kj == WALL, 0.0, mj)
+            if ti.static(self.alpha > 0.0):
+                mu = self.h * ti.min(vij.dot(rij), 0.0) * inv_r2e
+                pi_ij = -self.alpha * self.c0 * mu * 2.0 * (inv * rs * s2)  # / mean density
+                res += -visc * pi_ij * gw
+            if ti.static(self.nu > 0.0):
+                coef = self.nu * rsum * (inv_j * rs * s2 * rsum) / rho_i  # nu rsum / (rho_i rho_j)
+                res += visc * coef * rij.dot(gw) * inv_r2e * vij
         return res
 
     @ti.func
     def _force_task(
         self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
-        a = self.pair_accel(i, j, nb, rij, r, fluid_j)
+        a = self.pair_accel(i, j, nb, rij, r, fluid_j, False)
         acc += a
         return -a  # j's share (fluid j: m_i = m_j, the terms antisymmetric)
 
@@ -255,16 +297,28 @@ class FluidModel:
         return share_j
 
     @ti.func
-    def _reaction_task(
-        self, b, i, nb: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
-    ):
+    def _reaction_of(self, b, i, rbi, r, fluid_i: ti.template(), pressure: ti.template()):
         # a boundary particle's list holds fluid only; its walk reads the kinds. Here
         # the pair's j is b itself
         own = {name: self.grid.source[name][b] for name in ti.static(FORCE_FIELDS)}
+        f = ti.Vector.zero(ti.f32, self.dim)
         if ti.static(fluid_i):
-            acc -= self.m0 * self.pair_accel(i, b, own, -rbi, r, False)
+            f = -self.m0 * self.pair_accel(i, b, own, -rbi, r, False, pressure)
         elif self.ps.kind[i] == FLUID:
-            acc -= self.ps.mass[i] * self.pair_accel(i, b, own, -rbi, r, False)
+            f = -self.ps.mass[i] * self.pair_accel(i, b, own, -rbi, r, False, pressure)
+        return f
+
+    @ti.func
+    def _reaction_task(
+        self, b, i, nb: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
+    ):
+        acc += self._reaction_of(b, i, rbi, r, fluid_i, False)
+
+    @ti.func
+    def _pressure_reaction_task(
+        self, b, i, nb: ti.template(), rbi, r, acc: ti.template(), fluid_i: ti.template()
+    ):
+        acc += self._reaction_of(b, i, rbi, r, fluid_i, True)
 
     @ti.func
     def _force_visit(self, i, part: ti.template()):
@@ -291,3 +345,15 @@ class FluidModel:
                 f = ti.Vector.zero(ti.f32, self.dim)
                 self.grid.for_each_neighbour(b, self._reaction_task, f, ())
                 ps.fb[b] = f
+
+    @ti.func
+    def pressure_reactions(self, out: ti.template()):
+        """The pressure part of the fluid force on every body particle, N, into ``out``
+        (sorted order, as ``fb``); the rest of ``fb`` is the viscous part. Valid after
+        the forces, with the lists and the pressures they used."""
+        ps = self.ps
+        for b in range(ps.n):
+            if ps.kind[b] == BODY:
+                f = ti.Vector.zero(ti.f32, self.dim)
+                self.grid.for_each_neighbour(b, self._pressure_reaction_task, f, ())
+                out[b] = f

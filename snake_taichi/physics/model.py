@@ -83,6 +83,8 @@ class Simulation:
         self.bodies = Bodies(scene, self.der, layout, self.ps, self.kernel, self.domain)
         if self.bodies.has_kernel:
             self.fluid.attach_kernel_bodies(self.bodies)
+        # the body particles' pressure forces, on request (``metaballs``)
+        self._fbp = ti.Vector.field(self.dim, ti.f32, self.ps.n if self.bodies.active else 1)
         self.integrator = Integrator(scene, self.ps, self.domain)
         self.health = Health(self.der, self.ps, self.fluid, self.bodies, self.domain)
         self._vorticity = Vorticity(self.ps, self.grid, self.kernel, self.fluid)
@@ -140,6 +142,12 @@ class Simulation:
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
         self.health.measure()
+
+    @ti.kernel
+    def _pressure_kernel(self):
+        """The pressure part of the fluid forces and torques on the metaballs now."""
+        self.fluid.pressure_reactions(self._fbp)
+        self.bodies.pressure_forces(self._fbp)
 
     def _rebuild(self) -> None:
         self._rebuild_kernel()
@@ -267,21 +275,17 @@ class Simulation:
         return self.ps.n
 
     def metaballs(self) -> dict[str, np.ndarray]:
-        """Metaball state: centres X, velocities V, fluid force Ff, actuation Fa, angle phi."""
+        """Metaball state: centres X, velocities V, fluid force Ff and its pressure part
+        Ff_p (Ff - Ff_p is the viscous part), the fluid's torque tau about each centre
+        and its pressure part tau_p, actuation Fa, angle phi, omega, mass M, radius R."""
         if not self.bodies.active:  # every key, with no metaballs
-            vectors = {k: np.zeros((0, self.dim)) for k in ("X", "V", "Ff", "Fa")}
-            return vectors | {k: np.zeros(0) for k in ("phi", "omega", "M", "R")}
+            vectors = {k: np.zeros((0, self.dim)) for k in ("X", "V", "Ff", "Ff_p", "Fa")}
+            scalars = ("phi", "omega", "tau", "tau_p", "M", "R")
+            return vectors | {k: np.zeros(0) for k in scalars}
+        self._pressure_kernel()
         b = self.bodies
-        return {
-            "X": b.X.to_numpy().astype(np.float64),
-            "V": b.V.to_numpy().astype(np.float64),
-            "Ff": b.Ff.to_numpy().astype(np.float64),
-            "Fa": b.Fa.to_numpy().astype(np.float64),
-            "phi": b.phi.to_numpy().astype(np.float64),
-            "omega": b.omega.to_numpy().astype(np.float64),
-            "M": b.M.to_numpy().astype(np.float64),
-            "R": b.R.to_numpy().astype(np.float64),
-        }
+        names = ("X", "V", "Ff", "Ff_p", "Fa", "phi", "omega", "tau", "tau_p", "M", "R")
+        return {k: getattr(b, k).to_numpy().astype(np.float64) for k in names}
 
     def totals(self) -> dict[str, float]:
         """Kinetic energy (J), momentum (kg m/s) per axis and mass (kg) of fluid plus bodies."""

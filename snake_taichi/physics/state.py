@@ -21,7 +21,10 @@ PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw
 BODY_FIELDS = {
     **{k: k for k in ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")},
     "hbar": "heading_lp",
+    **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L")},
 }
+# body fields that states saved before them lack (their starting values stay)
+NEWER_BODY_FIELDS = ("pk_com", "pk_vcom", "pk_theta", "pk_L")
 SCALARS = ("t", "steps", "dt", "stats")
 
 
@@ -50,7 +53,8 @@ def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
         getattr(sim.ps, k).from_numpy(data[f"ps_{k}"])
     if sim.bodies.active:
         for k, f in BODY_FIELDS.items():
-            getattr(sim.bodies, f).from_numpy(data[f"b_{k}"])
+            if f"b_{k}" in data or k not in NEWER_BODY_FIELDS:
+                getattr(sim.bodies, f).from_numpy(data[f"b_{k}"])
     # the saved order is sorted by the writer's cells: the lists are restored only
     # into the same cells (not, say, from the API with another neighbour skin)
     same_cells = "grid_shape" not in data or tuple(data["grid_shape"]) == sim.grid.shape

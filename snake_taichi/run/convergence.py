@@ -93,17 +93,25 @@ def run_towed_cylinder(
     arch: str = "cpu",
     threads: int = 0,
     duration: float | None = None,
+    domain_scale: float = 1.0,
 ) -> int:
-    """Run the towed cylinder at D/dx = N for each N; write C_D against Dennis & Chang
-    (JSON) and return the exit status."""
+    """Run the towed cylinder at D/dx = N for each N, its channel ``domain_scale`` times
+    as long and as wide (the sponge as long, the cylinder at the same place relative to
+    the channel); write C_D against Dennis & Chang (JSON) and return the exit status."""
     path = resolve_scene("towed_cylinder")
     base = load_scene(path)
     diameter = 2.0 * base.bodies[0].radius[0]
     out = new_run_dir("towed_cylinder_validation", out)
     results = []
+    scaled = [
+        f"domain.upper={[domain_scale * u for u in base.domain.upper]!r}",
+        f"domain.sponge.length={domain_scale * base.domain.sponge.length!r}",
+        f"bodies.0.head={[domain_scale * x for x in base.bodies[0].head]!r}",
+    ]
+    extra = _duration(duration) + (scaled if domain_scale != 1.0 else [])
     for n in resolutions:
         run_dir = out / f"d_over_{n}"
-        code, wall_s = _run_at(path, diameter / n, run_dir, arch, threads, _duration(duration))
+        code, wall_s = _run_at(path, diameter / n, run_dir, arch, threads, extra)
         run = json.loads((run_dir / "run.json").read_text())
         cd = run.get("drag_coefficient")
         results.append(
@@ -111,6 +119,9 @@ def run_towed_cylinder(
                 "resolution": n,
                 "exit": code,
                 "drag_coefficient": cd,
+                "drag_coefficient_pressure": run.get("drag_coefficient_pressure"),
+                "drag_coefficient_viscous": run.get("drag_coefficient_viscous"),
+                "domain_scale": domain_scale,
                 "lift_coefficient_rms": run.get("lift_coefficient_rms"),
                 "reynolds": run.get("reynolds"),
                 "error": None if cd is None else cd / DENNIS_CHANG_CD_RE20 - 1.0,
@@ -119,6 +130,11 @@ def run_towed_cylinder(
         )
         r = results[-1]
         shown = "none" if cd is None else f"{cd:.3f} ({100 * r['error']:+.1f}% vs 2.05)"
+        if r["drag_coefficient_pressure"] is not None:
+            shown += (
+                f", pressure {r['drag_coefficient_pressure']:.3f} + viscous "
+                f"{r['drag_coefficient_viscous']:.3f}"
+            )
         print(f"D/dx = {n:4d}: C_D = {shown}, Re = {r['reynolds']} ({r['wall_s']:.0f} s)")
     write_json(out / "towed_cylinder.json", {"scene": str(path), "results": results})
     print(f"snake-taichi: validate: {out}")

@@ -230,16 +230,18 @@ class Runner:
         sim = self.sim
         for c, sl in enumerate(self.chains):
             thrust = read_csv(self.thrust[c].path)
-            tail_k = sl.stop - 1
-            sel = balls["ball"] == tail_k
-            tail = np.stack([balls["x"][sel], balls["y"][sel]], axis=1)
+            head, tail = (
+                np.stack([balls["x"][sel], balls["y"][sel]], axis=1)
+                for sel in (balls["ball"] == sl.start, balls["ball"] == sl.stop - 1)
+            )
             n = min(len(tail), len(thrust["t"]))
             thrust = {k: v[:n] for k, v in thrust.items()}
             chain = sim.layout.chains[c]
             if chain.body.motion == "towed":
                 s = towing_summary(thrust, chain, sim.der)
             else:
-                s = summary(thrust, tail[:n], chain, sim.der, self.scene.run.settle_cycles)
+                settle = self.scene.run.settle_cycles
+                s = summary(thrust, tail[:n], chain, sim.der, settle, head[:n])
             if c == 0:
                 out.update(s)
             out.setdefault("bodies", []).append(s)

@@ -7,9 +7,12 @@ Summary definitions (written to run.json):
   window, divided by its length, m/s;
 - ``displacement``: centre-of-mass displacement along the head direction, start to end, m;
 - ``stride_length``: U / f in body lengths per cycle;
-- ``tail_amplitude``: half the peak-to-peak transverse excursion of the tail metaball
-  relative to the centre of mass, over the window, m;
-- ``strouhal``: St = f (2 A_tail) / U;
+- ``tail_amplitude_pp``: A_pp, the tail metaball's peak-to-peak excursion relative to
+  the centre of mass across the body's low-passed axis, per cycle, averaged over the
+  cycles of the window, m. The axis is the head-to-tail direction averaged over one
+  period about each row (the heading low-passed), so that the heading's wander does
+  not count as tail beat; ``tail_amplitude`` = A_pp / 2;
+- ``strouhal``: St = f A_pp / U;
 - ``mean_power``: time mean of sum_i F_i . v_i of the actuation, W;
 - ``cost_of_transport``: mean_power / (M |U|), the actuation's energy per unit body
   mass and distance (Schmidt-Nielsen 1972, Science 177, 222), J/(kg m); M is the
@@ -19,11 +22,16 @@ Summary definitions (written to run.json):
   reversed wave, none for a standing one);
 - ``slip_ratio``: U / V (Gray 1933; Carling, Williams & Bowtell 1998 report 0.77 for
   a 2D anguilliform swimmer), positive when the body swims against its wave;
-- ``reynolds``: Re = U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2))
-  (Monaghan 2005) and L the body length from head rim to tail rim.
+- ``reynolds``: Re = U L / nu with the physical nu, and ``reynolds_effective``
+  U L / nu_eff with nu_eff = nu + alpha h c0 / (2 (d + 2)) (Monaghan 2005), L the body
+  length from head rim to tail rim;
+- ``swimming_number``: Sw = omega A L / nu with omega = 2 pi f and A = A_pp / 2
+  (Gazzola, Argentina & Mahadevan 2014, Nature Phys. 10, 758: Re ~ Sw^(4/3) in the
+  laminar regime).
 
 A towed body's summary (``towing_summary``) instead: over the last third of the run,
-``drag_coefficient`` C_D = <-F . e_U> / (rho0 U^2 D / 2) and ``lift_coefficient_rms``
+``drag_coefficient`` C_D = <-F . e_U> / (rho0 U^2 D / 2) (and its pressure and
+viscous parts, ``drag_coefficient_pressure`` and ``_viscous``), ``lift_coefficient_rms``
 C_L = rms(F . n) / (rho0 U^2 D / 2), with F the fluid's force per unit depth, U the
 towing speed, e_U its direction, n its normal and D the largest metaball's diameter;
 ``reynolds`` = U D / nu with the physical viscosity, and ``reynolds_effective`` =
@@ -39,19 +47,25 @@ import numpy as np
 from ..config.derived import Derived
 from ..setup.chain import Chain
 
-THRUST_COLUMNS = ("t", "fx", "fy", "com_x", "com_y", "com_vx", "com_vy", "power")
+THRUST_COLUMNS = (
+    *("t", "fx", "fy", "com_x", "com_y", "com_vx", "com_vy", "power"),
+    *("fx_pressure", "fy_pressure", "fx_viscous", "fy_viscous", "mz"),
+)
 SUMMARY_KEYS = (  # what the summary holds (module docstring)
     "mean_force_x",
     "mean_speed",
     "displacement",
     "stride_length",
     "tail_amplitude",
+    "tail_amplitude_pp",
     "strouhal",
     "mean_power",
     "cost_of_transport",
     "wave_speed",
     "slip_ratio",
     "reynolds",
+    "reynolds_effective",
+    "swimming_number",
 )
 BALL_COLUMNS = ("t", "ball", "x", "y", "vx", "vy", "fluid_fx", "fluid_fy", "act_fx", "act_fy")
 
@@ -66,13 +80,43 @@ def chain_slices(chains: list[Chain]) -> list[slice]:
 
 
 def thrust_row(t: float, mb: dict[str, np.ndarray], sl: slice) -> list[float]:
-    """One thrust.csv row for the chain ``sl``: t, fluid force, COM, COM velocity, power."""
+    """One thrust.csv row for the chain ``sl`` (THRUST_COLUMNS): t, the fluid force,
+    COM, COM velocity, actuation power, the force's pressure and viscous parts (the
+    viscous part holds the artificial viscosity too) and the fluid's yaw moment
+    about the centre of mass, mz = sum (X_k - X_c) x Ff_k + tau_k."""
     m = mb["M"][sl]
     f = mb["Ff"][sl].sum(axis=0)
+    fp = mb["Ff_p"][sl].sum(axis=0)
     com = (m[:, None] * mb["X"][sl]).sum(axis=0) / m.sum()
     vcom = (m[:, None] * mb["V"][sl]).sum(axis=0) / m.sum()
     power = float(np.sum(mb["Fa"][sl] * mb["V"][sl]))
-    return [t, f[0], f[1], com[0], com[1], vcom[0], vcom[1], power]
+    arm, ff = mb["X"][sl] - com, mb["Ff"][sl]
+    mz = float(np.sum(arm[:, 0] * ff[:, 1] - arm[:, 1] * ff[:, 0]) + np.sum(mb["tau"][sl]))
+    return [t, f[0], f[1], com[0], com[1], vcom[0], vcom[1], power, *fp, *(f - fp), mz]
+
+
+def low_passed_axis(t: np.ndarray, tail: np.ndarray, head: np.ndarray, f: float) -> np.ndarray:
+    """The body's unit axis (tail to head) at each row, averaged over the one period
+    of rows about it (shifted to stay inside the record at its ends): the beat
+    averages out, a slow turn is kept. The rows are the output rows, evenly spaced."""
+    n = len(t)
+    step = (t[-1] - t[0]) / (n - 1) if n > 1 else 1.0
+    m = int(min(max(round(1.0 / (f * step)), 1), n))  # rows in one period
+    lo = np.clip(np.arange(n) - m // 2, 0, n - m)
+    sums = np.concatenate([np.zeros((1, 2)), np.cumsum(head - tail, axis=0)])
+    mean = sums[lo + m] - sums[lo]
+    return mean / np.maximum(np.linalg.norm(mean, axis=1), 1e-30)[:, None]
+
+
+def tail_beat(t: np.ndarray, across: np.ndarray, t0: float, f: float) -> float:
+    """A_pp: the mean over the whole cycles from t0 of the peak-to-peak of
+    ``across``, the tail's excursion across the low-passed axis, m."""
+    spans = []
+    for c in range(math.floor((t[-1] - t0) * f + 1e-9)):
+        sel = (t >= t0 + c / f - 1e-9) & (t <= t0 + (c + 1) / f + 1e-9)
+        if sel.sum() >= 2:
+            spans.append(float(across[sel].max() - across[sel].min()))
+    return float(np.mean(spans)) if spans else 0.0
 
 
 def summary(
@@ -81,8 +125,10 @@ def summary(
     chain: Chain,
     der: Derived,
     settle_cycles: float,
+    head: np.ndarray,
 ) -> dict[str, float | None]:
-    """Whole-cycle averages after settling; ``tail`` is (rows, 2) tail positions."""
+    """Whole-cycle averages after settling; ``tail`` and ``head`` are (rows, 2) the
+    tail and head metaballs' positions at the rows of ``thrust``."""
     f = chain.body.gait.frequency
     t = thrust["t"]
     out: dict[str, float | None] = dict.fromkeys(SUMMARY_KEYS)
@@ -109,14 +155,22 @@ def summary(
     out["mean_speed"] = u
     out["mean_force_x"] = float(np.mean(thrust["fx"][win]))
     out["mean_power"] = float(np.mean(thrust["power"][win]))
-    normal = np.array([-e[1], e[0]])
-    transverse = (tail[win] - com[win]) @ normal
-    amp = 0.5 * float(transverse.max() - transverse.min())
-    out["tail_amplitude"] = amp
+    if f > 0:
+        axis = low_passed_axis(t, tail, head, f)
+        across = np.sum((tail - com) * np.stack([-axis[:, 1], axis[:, 0]], axis=1), axis=1)
+        app = tail_beat(t[win], across[win], t0, f)
+    else:  # no cycles: the whole window about the start's axis
+        normal = np.array([-e[1], e[0]])
+        across = (tail[win] - com[win]) @ normal
+        app = float(across.max() - across.min())
+    out["tail_amplitude_pp"], out["tail_amplitude"] = app, 0.5 * app
     if f > 0:
         out["stride_length"] = u / f / length
-        out["strouhal"] = f * 2 * amp / u if u != 0 else None
-    out["reynolds"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
+        out["strouhal"] = f * app / u if u != 0 else None
+        if der.nu > 0:
+            out["swimming_number"] = 2 * math.pi * f * 0.5 * app * length / der.nu
+    out["reynolds"] = abs(u) * length / der.nu if der.nu > 0 else None
+    out["reynolds_effective"] = abs(u) * length / der.nu_eff if der.nu_eff > 0 else None
     g = chain.body.gait
     if f > 0 and g.phase_lag != 0:
         out["wave_speed"] = f * chain.body.spacing * 2 * math.pi / g.phase_lag
@@ -126,7 +180,10 @@ def summary(
     return out
 
 
-TOWING_KEYS = ("drag_coefficient", "lift_coefficient_rms", "reynolds", "reynolds_effective")
+TOWING_KEYS = (
+    *("drag_coefficient", "drag_coefficient_pressure", "drag_coefficient_viscous"),
+    *("lift_coefficient_rms", "reynolds", "reynolds_effective"),
+)
 
 
 def towing_summary(thrust: dict[str, np.ndarray], chain: Chain, der: Derived) -> dict:
@@ -143,6 +200,10 @@ def towing_summary(thrust: dict[str, np.ndarray], chain: Chain, der: Derived) ->
     diameter = 2.0 * float(np.max(chain.radii))
     q = 0.5 * der.rho0 * speed**2 * diameter  # dynamic pressure times D, N/m
     out["drag_coefficient"] = float(np.mean(-(force @ e)) / q)
+    if "fx_pressure" in thrust:  # the parts (thrust.csv before them had none)
+        for part in ("pressure", "viscous"):
+            f = np.stack([thrust[f"fx_{part}"][late], thrust[f"fy_{part}"][late]], axis=1)
+            out[f"drag_coefficient_{part}"] = float(np.mean(-(f @ e)) / q)
     out["lift_coefficient_rms"] = float(np.sqrt(np.mean((force @ normal) ** 2)) / q)
     out["reynolds"] = speed * diameter / der.nu if der.nu > 0 else None
     out["reynolds_effective"] = speed * diameter / der.nu_eff if der.nu_eff > 0 else None

@@ -14,8 +14,10 @@ from .kernel_shapes import shape_numpy, sigma
 def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
     """Boundary-particle offsets filling a disc of ``radius`` to ``depth`` below its surface.
 
-    Rings at radius - (k + 1/2) dx with about 2 pi r / dx particles each; a disc too
-    small for a ring gets one particle at its centre.
+    Rings at radius - (k + 1/2) dx with about 2 pi r / dx particles each, an even
+    number, so that every ring is its own mirror image across any axis through a
+    particle or midway between two (a fore-aft symmetric body stays symmetric); a
+    disc too small for a ring gets one particle at its centre.
     """
     pts = [np.zeros((0, 2))]
     k = 0
@@ -24,7 +26,7 @@ def ring_offsets(radius: float, dx: float, depth: float) -> np.ndarray:
         if r < 0.25 * dx:
             pts.append(np.zeros((1, 2)))
             break
-        n = max(3, int(round(2 * math.pi * r / dx)))
+        n = max(4, 2 * int(round(math.pi * r / dx)))
         ang = (np.arange(n) + 0.5 * (k % 2)) * 2 * math.pi / n
         pts.append(np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1))
         k += 1
@@ -36,14 +38,16 @@ def skin_offsets(ra: float, rb: float, length: float, dx: float, depth: float) -
 
     They fill the crevices of the two discs' hull, whose half-width runs linearly from
     ra to rb, outside both discs, in lines parallel to the hull surface at depths
-    (k + 1/2) dx down to ``depth``, dx apart along the link. Returned as (sigma, q):
+    (k + 1/2) dx down to ``depth``, dx apart along the link, every other line
+    staggered by dx/2; each line is symmetric about the link's middle, so a link
+    between equal discs is its own fore-aft mirror image. Returned as (sigma, q):
     sigma = s / length along the link, q across it (m).
     """
     n_s = max(int(round(length / dx)), 1)
     pts = [np.zeros((0, 2))]
     k = 0
     while k * dx < depth:
-        s = (np.arange(n_s) + 0.5 * (1 + k % 2)) * length / n_s
+        s = (np.arange(n_s + k % 2) + 0.5 * (1 - k % 2)) * length / n_s
         w = ra + (rb - ra) * s / length - (k + 0.5) * dx
         for q in (w, -w):
             keep = (w > 0) & (np.hypot(s, q) >= ra) & (np.hypot(s - length, q) >= rb)

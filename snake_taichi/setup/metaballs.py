@@ -20,11 +20,14 @@ COLUMNS = (
     "X V M I R phase amplitude gait_omega curving kappa heading_gain heading_target "
     "turn_cap course_origin heading_lp ramp ks cs kb rest prev next first last "
     "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi "
-    "towed tow_velocity tow_amplitude tow_omega start"
+    "towed tow_velocity tow_amplitude tow_omega tow_ramp start prescribed lateral"
 ).split()
 
 # what a gait sets, and a live change of the gait reloads (the ramp keeps its start)
-GAIT_COLUMNS = ("amplitude", "gait_omega", "phase", "kappa", "heading_gain", "heading_target")
+GAIT_COLUMNS = (
+    *("amplitude", "gait_omega", "phase", "kappa", "heading_gain", "heading_target"),
+    "lateral",
+)
 
 
 def metaball_columns(
@@ -55,11 +58,13 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
     t = ch.tangent
     fixed_normal = np.array([-t[1], t[0]])
     curving = g.mode == "curvature"
+    prescribed = g.mode == "prescribed"
     ramp = g.ramp_cycles / g.frequency if g.start == "ramp" and w > 0 else 0.0
     return {
         "M": ch.mass,
         "gait_omega": w,
         "curving": int(curving),
+        "prescribed": int(prescribed),
         "heading_gain": g.heading_gain,
         "heading_target": math.atan2(t[1], t[0]) + g.heading,
         "turn_cap": 1.0 / ch.length,
@@ -72,7 +77,7 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
         "rest": b.spacing,
         "first": k0,
         "last": k0 + nb - 1,
-        "internal": int(g.internal and not curving),
+        "internal": int(g.internal and g.mode == "force"),
         "follow": int(g.direction == "normal"),
         "fixed_normal": fixed_normal,
         "kernel_coupled": int(b.coupling == "kernel"),
@@ -81,7 +86,8 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
 
 
 def _tow_constants(b) -> dict:
-    """A towed chain's prescribed motion: X(t) = X0 + U t + A sin(w t) e_U."""
+    """A towed chain's prescribed motion: X(t) = X0 + U s(t) + A sin(w t) e_U, with s
+    the ramped time (``physics/bodies/mechanics.py``)."""
     u = np.asarray(b.tow_velocity if b.motion == "towed" else (0.0, 0.0), dtype=np.float64)
     speed = float(np.linalg.norm(u))
     return {
@@ -89,8 +95,32 @@ def _tow_constants(b) -> dict:
         "tow_velocity": u,
         "tow_amplitude": b.tow_amplitude,
         "tow_omega": 2 * math.pi * b.tow_frequency,
+        "tow_ramp": b.tow_ramp,
         "_tow_axis": u / speed if speed > 0 else np.zeros_like(u),
     }
+
+
+def _start_velocities(
+    ch: Chain, amps: np.ndarray, w: float, normal: np.ndarray, internal: bool
+) -> np.ndarray:
+    """Each metaball's velocity at t = 0, (n, 2): A_i omega cos(theta_i) along the
+    normal with ``start = "velocity"`` (each oscillates about its rest line), else 0.
+    An internal gait starts without net momentum: the chain's mean velocity and rigid
+    spin about its centre are taken out, as the gait's net force and moment are (with
+    them, the chain would drift sideways at the mean, 0.19 m/s for the paper's snake).
+    """
+    g = ch.body.gait
+    n = len(ch.radii)
+    if g.start != "velocity":
+        return np.zeros((n, 2))
+    theta = -np.arange(n) * g.phase_lag
+    v = (amps * w * np.cos(theta))[:, None] * normal[None, :]
+    if internal:  # equal masses: the plain means
+        r = ch.centres - ch.centres.mean(axis=0)
+        v = v - v.mean(axis=0)
+        spin = np.sum(r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]) / np.sum(r * r)
+        v = v - spin * np.stack([-r[:, 1], r[:, 0]], axis=1)
+    return v
 
 
 def _chain_rows(
@@ -109,14 +139,15 @@ def _chain_rows(
     )
     amps = gait_amplitudes(b)
     curv = g.curvature * gait_envelope(b)
+    start_v = _start_velocities(ch, amps, w, fixed_normal, bool(shared["internal"]))
     for i in range(nb):
         k = k0 + i
         theta = -i * g.phase_lag
-        v0 = amps[i] * w * math.cos(theta) if g.start == "velocity" else 0.0
-        velocity = v0 * fixed_normal
-        if shared["towed"]:  # moving from the start: U + A w e_U at t = 0
+        velocity = start_v[i]
+        if shared["towed"]:  # moving from the start: U + A w e_U at t = 0 (no U if ramped)
             tow_axis = shared["_tow_axis"]
-            velocity = shared["tow_velocity"] + b.tow_amplitude * shared["tow_omega"] * tow_axis
+            u0 = shared["tow_velocity"] * (b.tow_ramp == 0)
+            velocity = u0 + b.tow_amplitude * shared["tow_omega"] * tow_axis
         disc, skin = np.nonzero(owner == k)[0], np.nonzero(link == k)[0]
         row = {
             "X": ch.centres[i],
@@ -125,7 +156,8 @@ def _chain_rows(
             "I": 0.5 * ch.mass * ch.radii[i] ** 2,
             "R": ch.radii[i],
             "phase": theta,
-            "amplitude": 0.0 if curving else amps[i],
+            "amplitude": amps[i] if g.mode == "force" else 0.0,
+            "lateral": amps[i] if g.mode == "prescribed" else 0.0,
             "kappa": curv[i] if curving else 0.0,
             "prev": k - 1 if i > 0 else -1,
             "next": k + 1 if i < nb - 1 else -1,

@@ -67,7 +67,7 @@ def test_every_key_is_documented_with_its_unit_and_rules(capsys) -> None:
     keys = {k.key: k for k in scene_keys()}
     assert not [k for k, v in keys.items() if not v.meaning]
     assert keys["fluid.spacing"].unit == "m" and keys["fluid.spacing"].allowed == "> 0"
-    assert keys["bodies.N.gait.mode"].allowed == "force | curvature"
+    assert keys["bodies.N.gait.mode"].allowed == "force | curvature | prescribed"
     assert main(["keys", "bodies.gait"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert len(out) == 1 + sum(k.startswith("bodies.N.gait.") for k in keys)

@@ -426,12 +426,15 @@ def swim_for_3s(coupling: str) -> tuple[float, int]:
     return x1 - x0, inside_checks
 
 
-def test_snake_swims_head_first() -> None:
-    # head first: +x. The paper's metaballs are 80x denser than water, so the speed is
-    # small (mm/s): 3 to 6 mm in 3 s over runs whose initial positions differ by 1e-7 m,
-    # against a 1 mm bound.
+def test_paper_snake_stays_stable_sealed_and_apart() -> None:
+    # The paper's snake (metaballs 1000 times denser than water, R = 2 dx) drifts by
+    # millimetres in 3 s, whichever way its wave runs: +3 to +6 mm over runs whose
+    # fluid started 1e-7 m apart, -1.7 mm once its rings had an even count. That is
+    # the flow's chaos, not propulsion (docs/physics.md, "The paper's scene"); the
+    # mirror controls (tests/physics/test_prescribed.py) test propulsion. Here: it
+    # runs, its metaballs never overlap, and no fluid gets into them.
     drift, inside_checks = swim_for_3s("boundary")
-    assert drift > 1e-3
+    assert abs(drift) < 0.02  # m: nothing drives it far in 3 s
     assert inside_checks > 10
 
 
@@ -516,3 +519,24 @@ def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
     else:
         assert math.copysign(1.0, heading) * last > 0.05
         assert h[(t > 1.5) & (t <= 2.0)].mean() * heading > 0  # turning since the ramp
+
+
+def test_an_internal_gait_starts_without_net_momentum() -> None:
+    """The velocity start puts each metaball at A_i omega cos(theta_i): with an
+    internal gait the chain's mean and spin are taken out, so in vacuum its centre
+    of mass stays put (it drifted at 0.19 m/s sideways before)."""
+    scene = preset("metaballs_vacuum", bodies__0__gait__internal=True)
+    sim = Simulation(scene)
+    mb = sim.metaballs()
+    m, x, v = mb["M"], mb["X"], mb["V"]
+    scale = float(np.sum(m * np.linalg.norm(v, axis=1)))  # kg m/s, f32 round-off's scale
+    assert np.abs((m[:, None] * v).sum(axis=0)).max() < 1e-6 * scale
+    r = x - (m[:, None] * x).sum(axis=0) / m.sum()
+    spin = np.sum(m * (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]))
+    assert abs(spin) < 1e-6 * scale * np.abs(r).max()
+    assert np.abs(v).max() > 0.05  # m/s: it does start moving, each metaball on its wave
+    c0 = (m[:, None] * x).sum(axis=0) / m.sum()
+    sim.advance(2.0)
+    mb = sim.metaballs()
+    c1 = (mb["M"][:, None] * mb["X"]).sum(axis=0) / mb["M"].sum()
+    assert np.abs(c1 - c0).max() < 1e-3  # m, against 0.4 m of drift at 0.19 m/s

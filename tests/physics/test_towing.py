@@ -1,17 +1,18 @@
 """Towed bodies: the prescribed motion, momentum balance with the fluid, the drag
 coefficient's definition, and the bad input a towed body can have."""
 
+import dataclasses
 import json
 import math
 
 import numpy as np
 import pytest
-from conftest import SCENES, towed_disc
+from conftest import SCENES, scene_from, towed_disc
 
 from snake_taichi.apps.cli import main
 from snake_taichi.config import derive
 from snake_taichi.physics.model import Simulation
-from snake_taichi.run.swim import towing_summary
+from snake_taichi.run.swim import THRUST_COLUMNS, thrust_row, towing_summary
 from snake_taichi.setup.chain import make_chain
 from snake_taichi.setup.kinds import FLUID
 
@@ -98,3 +99,130 @@ def test_bad_towing_input_is_one_line_exit_2(capsys, tmp_path, sets, key, allowe
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0] and allowed in err[0]
     assert not (tmp_path / "r").exists()
+
+
+def test_a_ramped_tow_starts_smoothly() -> None:
+    """With tow_ramp T the speed grows as U sin^2(pi t / 2T): X0 + U (t/2 - T sin(pi
+    t/T) / 2 pi) before T and X0 + U (t - T/2) after, at rest at t = 0."""
+    scene = towed_disc(fluid=False)
+    ramp = 0.05
+    sim = Simulation(dataclasses.replace(scene, bodies=(replace_body(scene, tow_ramp=ramp),)))
+    x0 = sim.metaballs()["X"][0].copy()
+    assert np.allclose(sim.metaballs()["V"][0], 0.0)
+    seen_before = seen_after = False
+    while sim.t < 2 * ramp:
+        sim.step()
+        t = sim.t
+        if t < ramp:
+            s, rate = (
+                0.5 * t - ramp * math.sin(math.pi * t / ramp) / (2 * math.pi),
+                math.sin(0.5 * math.pi * t / ramp) ** 2,
+            )
+            seen_before = True
+        else:
+            s, rate = t - 0.5 * ramp, 1.0
+            seen_after = True
+        mb = sim.metaballs()
+        assert np.allclose(mb["X"][0], x0 + np.array([0.2 * s, 0.0]), atol=2e-6)
+        assert np.allclose(mb["V"][0], [0.2 * rate, 0.0], atol=2e-6)
+    assert seen_before and seen_after
+
+
+def replace_body(scene, **changes):
+    return dataclasses.replace(scene.bodies[0], **changes)
+
+
+def test_an_inviscid_fluid_pushes_with_pressure_alone() -> None:
+    """No viscosity and no artificial viscosity: the fluid force is all pressure. With
+    a viscosity the viscous part drags the towed disc back."""
+    for nu, alpha in ((0.0, 0.0), (1e-3, 0.0)):
+        sph = dataclasses.replace(towed_disc(fluid=True).sph, viscosity=nu, alpha=alpha)
+        sim = Simulation(dataclasses.replace(towed_disc(fluid=True), sph=sph))
+        for _ in range(20):
+            sim.step()
+        sim.check()
+        mb = sim.metaballs()
+        viscous = mb["Ff"][0] - mb["Ff_p"][0]
+        if nu == 0.0:  # zero to the round-off of fast-math sums
+            assert np.abs(viscous).max() < 1e-6 * np.abs(mb["Ff_p"][0]).max()
+        else:
+            assert viscous[0] < 0.0  # towed along +x through fluid at rest
+
+
+def _held_disc_lift(dx: float, r: float) -> tuple[float, float]:
+    """Mean lift on a disc of radius r held in the middle of a tank of still water
+    over t = 0.5 to 1 s, after the cut lattice has settled, and the largest viscous
+    part of the fluid force seen (N/m)."""
+    walls = {"x_min": "particles", "x_max": "particles", "y_min": "particles"}
+    data = {
+        "domain": {
+            "lower": [0.0, 0.0],
+            "upper": [0.8, 0.8],
+            "walls": walls | {"y_max": "reflect", "layers": 3},
+        },
+        "fluid": {"spacing": dx},
+        "sph": {
+            "density": "continuity",
+            "reference_speed": 1.0,
+            "alpha": 0.1,
+            "viscosity": 1e-3,
+            "gravity": [0.0, -9.81],
+        },
+        "bodies": [
+            {
+                "count": 1,
+                "radius": [r],
+                "mass": 10.0,
+                "head": [0.4, 0.4],
+                "motion": "towed",
+                "tow_velocity": [0.0, 0.0],
+                "gait": {"amplitude": 0.0},
+            }
+        ],
+        "render": {"enabled": False},
+    }
+    sim = Simulation(scene_from(data))
+    lift, viscous = [], 0.0
+    while sim.t < 1.0:
+        sim.step()
+        mb = sim.metaballs()
+        viscous = max(viscous, float(np.abs(mb["Ff"][0] - mb["Ff_p"][0]).max()))
+        if sim.t > 0.5:
+            lift.append(mb["Ff_p"][0][1])
+    sim.check()
+    return float(np.mean(lift)), viscous
+
+
+def test_a_disc_held_in_still_water_feels_archimedes() -> None:
+    """A disc held in a tank of still water: the pressure part of the fluid force is
+    the buoyancy rho0 g pi R^2 up, and the viscous part is small (the water sloshes a
+    little as the cut lattice settles). The body feels the pressure mirrored from fluid
+    particles about dx/2 off its rim, where it is rho0 g dx/2 lower above and higher
+    below: the lift is high by about dx / 2R, an error of first order in dx."""
+    r = 0.1
+    buoyancy = 1000.0 * 9.81 * math.pi * r * r
+    errors = []
+    for dx in (0.02, 0.01):
+        lift, viscous = _held_disc_lift(dx, r)
+        errors.append(lift / buoyancy - 1.0)
+        assert 0.0 < errors[-1] < dx / r
+        assert viscous < 0.05 * buoyancy
+    assert errors[1] < 0.6 * errors[0]  # it converges, at first order or better
+
+
+def test_thrust_row_splits_the_force_and_takes_the_moment_about_the_centre() -> None:
+    mb = {
+        "M": np.array([1.0, 3.0]),
+        "X": np.array([[0.0, 0.0], [1.0, 0.0]]),
+        "V": np.zeros((2, 2)),
+        "Ff": np.array([[0.0, 2.0], [1.0, -1.0]]),
+        "Ff_p": np.array([[0.0, 1.5], [0.5, -1.0]]),
+        "tau": np.array([0.25, 0.0]),
+        "Fa": np.zeros((2, 2)),
+    }
+    row = dict(zip(THRUST_COLUMNS, thrust_row(1.0, mb, slice(0, 2)), strict=True))
+    assert (row["fx"], row["fy"]) == (1.0, 1.0)
+    assert (row["fx_pressure"], row["fy_pressure"]) == (0.5, 0.5)
+    assert (row["fx_viscous"], row["fy_viscous"]) == (0.5, 0.5)
+    # centre of mass at x = 0.75: arms -0.75 and +0.25 along x
+    assert row["mz"] == pytest.approx(-0.75 * 2.0 + 0.25 * -1.0 + 0.25)

@@ -2,6 +2,7 @@
 
 import io
 import json
+import math
 import zlib
 
 import imageio.v3 as iio
@@ -12,9 +13,10 @@ from conftest import SCENES
 from snake_taichi import load_scene
 from snake_taichi.apps.cli import main
 from snake_taichi.config.chain import body_length
+from snake_taichi.data import read_csv
 from snake_taichi.render import vulkan as render
 from snake_taichi.render.png import encode_png
-from snake_taichi.run.swim import SUMMARY_KEYS
+from snake_taichi.run.swim import SUMMARY_KEYS, THRUST_COLUMNS
 
 RUN_KEYS = (
     "scene",
@@ -77,6 +79,8 @@ def test_swim_summary_keys(tmp_path) -> None:
             [
                 "run",
                 str(SCENES / "sea_snake.toml"),
+                "--set",
+                "sph.viscosity=1e-4",
                 "--duration",
                 "1.2",
                 "--no-render",
@@ -94,9 +98,17 @@ def test_swim_summary_keys(tmp_path) -> None:
     u, amp = run["mean_speed"], run["tail_amplitude"]
     assert run["strouhal"] == pytest.approx(2 * 1.0 * amp / u, rel=1e-9)
     assert run["stride_length"] == pytest.approx(u / 1.0 / length, rel=1e-6)
-    assert run["reynolds"] == pytest.approx(abs(u) * length / run["nu_eff"], rel=1e-6)
+    assert run["reynolds"] == pytest.approx(abs(u) * length / 1e-4, rel=1e-6)
+    assert run["reynolds_effective"] == pytest.approx(abs(u) * length / run["nu_eff"], rel=1e-6)
+    omega_a_l = 2 * math.pi * 1.0 * amp * length
+    assert run["swimming_number"] == pytest.approx(omega_a_l / 1e-4, rel=1e-6)
     header = (out / "thrust.csv").read_text().splitlines()[0]
-    assert header == "t,fx,fy,com_x,com_y,com_vx,com_vy,power"
+    assert header == ",".join(THRUST_COLUMNS)
+    assert header.endswith("fx_pressure,fy_pressure,fx_viscous,fy_viscous,mz")
+    thrust = read_csv(out / "thrust.csv")
+    parts = thrust["fx_pressure"] + thrust["fx_viscous"]
+    assert np.allclose(parts, thrust["fx"], rtol=1e-5, atol=1e-6 * np.abs(thrust["fx"]).max())
+    assert np.abs(thrust["fx_viscous"]).max() > 0  # the viscosity does act
 
 
 def test_missing_vulkan_stops_before_simulating(tmp_path, capsys, monkeypatch) -> None:

@@ -23,10 +23,11 @@ from ..particles import Particles
 from .actuation import Actuation
 from .coupling import KERNEL_BLOCKS, SURFACE_SAMPLES, Coupling
 from .mechanics import Mechanics
+from .prescribed import Prescribed
 
 
 @ti.data_oriented
-class Bodies(Coupling, Actuation, Mechanics):
+class Bodies(Coupling, Actuation, Mechanics, Prescribed):
     """All metaballs of a scene, chains stored one after another (head first)."""
 
     def __init__(
@@ -46,6 +47,7 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.alpha, self.nu, self.eta2 = scene.sph.alpha, der.nu, 0.01 * der.h * der.h
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.has_towed = any(c.body.motion == "towed" for c in chains)
+        self.has_prescribed = any(c.body.gait.mode == "prescribed" for c in chains)
         self._allocate(self.n, self.dim)
         self._surface_table(scene, der)
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
@@ -66,8 +68,9 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.phi, self.omega = f32s(), f32s()  # angle, rad; angular velocity, rad/s
         # --- forces, refreshed every step
         self.F = f32v()  # total force, N
-        self.tau = f32s()  # total torque, N m
+        self.tau = f32s()  # the fluid's torque about the centre, N m
         self.Ff = f32v()  # fluid force, N
+        self.Ff_p, self.tau_p = f32v(), f32s()  # their pressure parts, N; N m (on request)
         self.Fa = f32v()  # actuation force, N
         self.power = ti.field(ti.f32, ())  # actuation power sum F_a . V, W
         # --- internal gait: the chain's net acceleration, centre of mass and angular
@@ -100,7 +103,20 @@ class Bodies(Coupling, Actuation, Mechanics):
         self.towed = i32s()  # 1: the motion is prescribed (towing), 0: free
         self.tow_velocity = f32v()  # towed: the constant velocity U, m/s
         self.tow_amplitude, self.tow_omega = f32s(), f32s()  # towed: in-line A, m; w, rad/s
+        self.tow_ramp = f32s()  # towed: U's ramp time T, s (0: impulsive)
         self.start = f32v()  # the centre at t = 0, m
+        self.prescribed = i32s()  # 1: the midline is prescribed (gait mode "prescribed")
+        self.lateral = f32s()  # prescribed: the midline's lateral amplitude A_i, m
+        # --- prescribed chains' rigid motion, at the chain's first metaball: centre of
+        # mass, m; its velocity, m/s; the body frame's angle, rad; angular momentum
+        # about the centre, kg m^2/s (per metre of depth in 2D)
+        self.pk_com, self.pk_vcom = f32v(), f32v()
+        self.pk_theta, self.pk_L = f32s(), f32s()
+        self.pk_theta0 = f32s()  # the frame's angle at the start, rad (constant)
+        # scratch: the shape in the body frame (centre removed), its rate, and each
+        # metaball's tangent angle and its rate (``mechanics._shape``)
+        self._shape_d, self._shape_v = f32v(), f32v()
+        self._shape_a, self._shape_w = f32s(), f32s()
         self._part = ti.Vector.field(dim, ti.f32, (n, KERNEL_BLOCKS))
 
     def _surface_table(self, scene: Scene, der: Derived) -> None:
@@ -152,6 +168,8 @@ class Bodies(Coupling, Actuation, Mechanics):
                 field[k] = i[k, col]
             self.phi[k] = 0.0
             self.omega[k] = 0.0
+        if ti.static(self.has_prescribed):
+            self._start_prescribed()
 
     def dt_limit(self) -> float:
         """Largest stable step for the springs and contacts, s (inf without bodies)."""
@@ -202,5 +220,5 @@ class Bodies(Coupling, Actuation, Mechanics):
     def update_forces(self, t):
         """All forces and torques on the metaballs at time t (fluid forces already known)."""
         if ti.static(self.has_kernel):
-            self._kernel_reaction()
+            self._kernel_reaction(False)
         self._forces(t)

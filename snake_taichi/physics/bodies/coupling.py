@@ -56,8 +56,9 @@ class Coupling:
         return phi, dphi
 
     @ti.func
-    def _kernel_pair(self, i, k):
-        """Acceleration of fluid particle i due to kernel-mode metaball k.
+    def _kernel_pair(self, i, k, pressure: ti.template()):
+        """Acceleration of fluid particle i due to kernel-mode metaball k (with
+        ``pressure``, static, its pressure part only).
 
         The metaball is the smoothed indicator of its disc, rho_k(x) = rho0 Phi(|x - X_k| - R)
         (kernels spread over its surface, the paper's fig. 4). The SPH pressure force
@@ -75,15 +76,16 @@ class Coupling:
             grad = self.rho0 * dphi * e  # grad rho_k at x_i
             rho_i = ps.rho[i]
             res = -2.0 * ps.p[i] / (rho_i * rho_i) * grad
-            vik = ps.v[i] - self.V[k]
-            dc = ti.max(d, 0.5 * self.h)
-            r2e = dc * dc + self.eta2
-            vr = vik.dot(e) * dc
-            if ti.static(self.alpha > 0.0):
-                if vr < 0.0:
-                    res += self.alpha * self.c0 * self.h * vr / (r2e * rho_i) * grad
-            if ti.static(self.nu > 0.0):
-                res += 2.0 * self.nu / rho_i * dc * grad.dot(e) / r2e * vik
+            if ti.static(not pressure):
+                vik = ps.v[i] - self.V[k]
+                dc = ti.max(d, 0.5 * self.h)
+                r2e = dc * dc + self.eta2
+                vr = vik.dot(e) * dc
+                if ti.static(self.alpha > 0.0):
+                    if vr < 0.0:
+                        res += self.alpha * self.c0 * self.h * vr / (r2e * rho_i) * grad
+                if ti.static(self.nu > 0.0):
+                    res += 2.0 * self.nu / rho_i * dc * grad.dot(e) / r2e * vik
         return res
 
     @ti.func
@@ -104,11 +106,13 @@ class Coupling:
         acc = ti.Vector.zero(ti.f32, self.dim)
         for k in range(self.n):
             if self.kernel_coupled[k] == 1:
-                acc += self._kernel_pair(i, k)
+                acc += self._kernel_pair(i, k, False)
         return acc
 
     @ti.func
-    def _kernel_reaction(self):
+    def _kernel_reaction(self, pressure: ti.template()):
+        """Each kernel-mode metaball's reaction from the fluid, in KERNEL_BLOCKS partial
+        sums (a fixed order: deterministic), into ``_part``."""
         ps = self.ps
         chunk = (ps.n + KERNEL_BLOCKS - 1) // KERNEL_BLOCKS
         for k, blk in ti.ndrange(self.n, KERNEL_BLOCKS):
@@ -116,18 +120,19 @@ class Coupling:
             if self.kernel_coupled[k] == 1:
                 for i in range(blk * chunk, ti.min((blk + 1) * chunk, ps.n)):
                     if ps.kind[i] == FLUID:
-                        f -= ps.mass[i] * self._kernel_pair(i, k)
+                        f -= ps.mass[i] * self._kernel_pair(i, k, pressure)
             self._part[k, blk] = f
 
     # ------------------------------------------------------------ forces
     @ti.func
-    def _skin_share(self, k, end: ti.template()):
+    def _skin_share(self, k, end: ti.template(), fb_of: ti.template()):
         """Force that the skin of link (k, k+1) passes to its metaball k (end 0) or k+1 (1).
 
         A skin particle's force F at (sigma, q) goes to the two ends in the ratio
         1 - sigma : sigma, and its moment q (n x F) about the axis as the couple
         +-(q (n x F) / |d|) n on k+1 and k. Linear and angular momentum are kept
         exactly, and the work matches the particle's velocity (``place_particles``).
+        ``fb_of``: the particles' forces (``ps.fb``, or a part of them).
         """
         ps = self.ps
         f = ti.Vector.zero(ti.f32, self.dim)
@@ -135,7 +140,7 @@ class Coupling:
             d, n, _, _ = self._link(k)
             inv_len = 1.0 / d.norm()
             for pid in range(self.skin_lo[k], self.skin_hi[k]):
-                fb = ps.fb[ps.where[pid]]
+                fb = fb_of[ps.where[pid]]
                 sq = ps.offset[pid]
                 couple = sq[1] * (n[0] * fb[1] - n[1] * fb[0]) * inv_len * n
                 if ti.static(end == 0):
@@ -147,6 +152,21 @@ class Coupling:
     @ti.func
     def _fluid_forces(self):
         """Ff and tau: the fluid's force and torque on every metaball."""
+        self._sum_fluid_forces(self.ps.fb, self.Ff, self.tau)
+
+    @ti.func
+    def pressure_forces(self, fbp: ti.template()):
+        """Ff_p and tau_p: the pressure part of Ff and tau, from the body particles'
+        pressure forces ``fbp`` (``FluidModel.pressure_reactions``); kernel-mode
+        metaballs' from their rim kernel's pressure term."""
+        if ti.static(self.has_kernel):
+            self._kernel_reaction(True)
+        self._sum_fluid_forces(fbp, self.Ff_p, self.tau_p)
+
+    @ti.func
+    def _sum_fluid_forces(self, fb_of: ti.template(), force: ti.template(), torque: ti.template()):
+        """Each metaball's force and torque from its particles' forces ``fb_of`` and
+        its share of its links' skin (boundary mode), or its partial sums (kernel)."""
         ps = self.ps
         for k in range(self.n):
             f = ti.Vector.zero(ti.f32, self.dim)
@@ -157,13 +177,13 @@ class Coupling:
             else:
                 for pid in range(self.disc_lo[k], self.disc_hi[k]):
                     s = ps.where[pid]
-                    fb = ps.fb[s]
+                    fb = fb_of[s]
                     d = self.rot(self.phi[k], ps.offset[pid])
                     f += fb
                     tau += d[0] * fb[1] - d[1] * fb[0]
                 if self.next[k] >= 0:
-                    f += self._skin_share(k, 0)
+                    f += self._skin_share(k, 0, fb_of)
                 if self.prev[k] >= 0:
-                    f += self._skin_share(self.prev[k], 1)
-            self.Ff[k] = f
-            self.tau[k] = tau
+                    f += self._skin_share(self.prev[k], 1, fb_of)
+            force[k] = f
+            torque[k] = tau

@@ -20,13 +20,18 @@ class Mechanics:
 
     @ti.func
     def kick(self, dt):
-        """Half kick: V += F/M dt, omega += tau/I dt (towed metaballs keep their motion)."""
+        """Half kick: V += F/M dt, omega += tau/I dt (towed metaballs keep their motion;
+        a prescribed chain kicks its centre and angular momentum)."""
         for k in range(self.n):
+            free = 1
             if ti.static(self.has_towed):
-                if self.towed[k] == 0:
-                    self.V[k] += self.F[k] / self.M[k] * dt
-                    self.omega[k] += self.tau[k] / self.I[k] * dt
-            else:
+                free = 1 - self.towed[k]
+            if ti.static(self.has_prescribed):
+                if self.prescribed[k] == 1:
+                    free = 0
+                    if k == self.first[k]:
+                        self._prescribed_kick(k, dt)
+            if free == 1:
                 self.V[k] += self.F[k] / self.M[k] * dt
                 self.omega[k] += self.tau[k] / self.I[k] * dt
 
@@ -42,6 +47,10 @@ class Mechanics:
             self.X[k] = x
             self.V[k] = v
             self.phi[k] += self.omega[k] * dt
+        if ti.static(self.has_prescribed):  # placed on their shape, walls or not
+            for k in range(self.n):
+                if self.prescribed[k] == 1 and k == self.first[k]:
+                    self._prescribed_drift(k, dt, t)
         for k in range(self.n):
             if self.heading_gain[k] > 0.0 and k == self.first[k]:
                 # first-order low-pass, time constant half a gait period: the hold
@@ -58,12 +67,23 @@ class Mechanics:
 
     @ti.func
     def _towed_at(self, k, t):
-        """Towed metaball k at time t: X0 + U t + A sin(w t) e_U, and its velocity."""
+        """Towed metaball k at time t: X0 + U s(t) + A sin(w t) e_U, and its velocity.
+
+        s = t without a ramp; with ramp time T the speed grows as U sin^2(pi t / 2T),
+        so s = t/2 - T sin(pi t / T) / (2 pi) for t < T and t - T/2 after: the start
+        sends no pressure pulse rho0 c0 U through the fluid.
+        """
         u = self.tow_velocity[k]
         axis = u / ti.max(u.norm(), 1e-30)
-        a, w = self.tow_amplitude[k], self.tow_omega[k]
-        x = self.start[k] + u * t + a * ti.sin(w * t) * axis
-        return x, u + a * w * ti.cos(w * t) * axis
+        a, w, ramp = self.tow_amplitude[k], self.tow_omega[k], self.tow_ramp[k]
+        s, rate = t, 1.0
+        if t < ramp:
+            s = 0.5 * t - ramp * ti.sin(math.pi * t / ramp) / (2.0 * math.pi)
+            rate = ti.sin(0.5 * math.pi * t / ramp) ** 2
+        elif ramp > 0.0:
+            s = t - 0.5 * ramp
+        x = self.start[k] + u * s + a * ti.sin(w * t) * axis
+        return x, u * rate + a * w * ti.cos(w * t) * axis
 
     @ti.func
     def _spring(self, k, j, rest):
@@ -148,6 +168,9 @@ class Mechanics:
         ti.loop_config(serialize=True)
         for k in range(self.n):
             p += self.Fa[k].dot(self.V[k])
+            if ti.static(self.has_prescribed):  # the work the midline does on the fluid
+                if self.prescribed[k] == 1:
+                    p -= self.Ff[k].dot(self.V[k]) + self.tau[k] * self.omega[k]
         self.power[None] = p
 
     @ti.func
