@@ -274,18 +274,22 @@ class Simulation:
         """Number of particles of every kind."""
         return self.ps.n
 
-    def metaballs(self) -> dict[str, np.ndarray]:
-        """Metaball state: centres X, velocities V, fluid force Ff and its pressure part
-        Ff_p (Ff - Ff_p is the viscous part), the fluid's torque tau about each centre
-        and its pressure part tau_p, actuation Fa, angle phi, omega, mass M, radius R."""
+    def metaballs(self, parts: bool = False) -> dict[str, np.ndarray]:
+        """Metaball state: centres X, velocities V, fluid force Ff, the fluid's torque
+        tau about each centre, actuation Fa, angle phi, omega, mass M, radius R. With
+        ``parts`` also Ff_p and tau_p, their pressure parts (Ff - Ff_p is the viscous
+        part), recomputed now: a kernel that the frames and most callers need not
+        compile."""
+        vectors, scalars = ["X", "V", "Ff", "Fa"], ["phi", "omega", "tau", "M", "R"]
+        if parts:
+            vectors.append("Ff_p")
+            scalars.append("tau_p")
         if not self.bodies.active:  # every key, with no metaballs
-            vectors = {k: np.zeros((0, self.dim)) for k in ("X", "V", "Ff", "Ff_p", "Fa")}
-            scalars = ("phi", "omega", "tau", "tau_p", "M", "R")
-            return vectors | {k: np.zeros(0) for k in scalars}
-        self._pressure_kernel()
+            return {k: np.zeros((0, self.dim)) for k in vectors} | {k: np.zeros(0) for k in scalars}
+        if parts:
+            self._pressure_kernel()
         b = self.bodies
-        names = ("X", "V", "Ff", "Ff_p", "Fa", "phi", "omega", "tau", "tau_p", "M", "R")
-        return {k: getattr(b, k).to_numpy().astype(np.float64) for k in names}
+        return {k: getattr(b, k).to_numpy().astype(np.float64) for k in vectors + scalars}
 
     def totals(self) -> dict[str, float]:
         """Kinetic energy (J), momentum (kg m/s) per axis and mass (kg) of fluid plus bodies."""

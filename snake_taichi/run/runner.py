@@ -162,7 +162,7 @@ class Runner:
                 sim.stats.max_density_error,
             ]
         )
-        mb = sim.metaballs()
+        mb = sim.metaballs(parts=bool(self.chains))  # the thrust rows' force parts
         if self.probes is not None:
             self.probes.sample(sim, mb)
         if self.chains:

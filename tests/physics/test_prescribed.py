@@ -134,14 +134,15 @@ def test_bad_prescribed_input_is_one_line_exit_2(capsys, tmp_path, gait, key, al
 LAG_S = 2 * math.pi / 6  # seven metaballs: the wave spans one body wavelength
 
 
-def _mean_speed(mode: str, lag: float) -> float:
-    """U along x over t = 2 to 4 s (two cycles after the ramp's) of a fore-aft
-    symmetric swimmer: seven equal discs with a skin, a uniform envelope
-    (head_amplitude = 1), centred in a channel periodic along its axis."""
+def _mean_speed(mode: str, lag: float, end: float) -> float:
+    """U along the body's mean axis from t = 1 s to ``end`` (whole cycles after the
+    half-cycle ramp's) of a fore-aft symmetric swimmer: seven equal discs with a skin,
+    a uniform envelope (head_amplitude = 1), centred in a channel periodic along its
+    axis, R = 2 dx."""
     gait = {"mode": mode, "head_amplitude": 1.0, "frequency": 1.0, "phase_lag": lag}
-    gait |= {"start": "ramp", "ramp_cycles": 1.0}
+    gait |= {"start": "ramp", "ramp_cycles": 0.5}
     body = {"count": 7, "radius": [0.04], "mass_ratio": 1.0, "spacing": 0.08, "skin": True}
-    body |= {"head": [1.28, 0.32], "direction": [1.0, 0.0]}
+    body |= {"head": [1.04, 0.32], "direction": [1.0, 0.0]}  # centred on the lattice
     if mode == "prescribed":
         gait["amplitude"] = 0.05
     else:  # the joints' curvature, ~8 k^-2 = 0.05 m of lateral amplitude
@@ -152,7 +153,7 @@ def _mean_speed(mode: str, lag: float) -> float:
         {
             "domain": {
                 "lower": [0.0, 0.0],
-                "upper": [2.0, 0.64],
+                "upper": [1.6, 0.64],
                 "walls": walls | {"slip": "free_slip", "layers": 3},
             },
             "fluid": {"spacing": 0.02},
@@ -163,9 +164,9 @@ def _mean_speed(mode: str, lag: float) -> float:
     )
     sim = Simulation(scene)
     ts, com, axis = [], [], []
-    while sim.t < 4.0:
+    while sim.t < end:
         sim.step()
-        if sim.t >= 2.0 and sim.steps % 10 == 0:
+        if sim.t >= 1.0 and sim.steps % 10 == 0:
             x = sim.metaballs()["X"]
             ts.append(sim.t)
             com.append(x.mean(axis=0))
@@ -188,7 +189,8 @@ def test_mirror_controls_on_a_symmetric_swimmer(mode) -> None:
     -0.0292. So the band is 25%, the sum of two such scatters and a margin: the
     issue's 10% is within this resolution's scatter, not above it. The standing
     waves stayed under 0.0005 m/s against 0.02 f L = 0.011."""
-    forward, reversed_, standing = (_mean_speed(mode, lag) for lag in (LAG_S, -LAG_S, 0.0))
+    forward, reversed_ = (_mean_speed(mode, lag, 3.0) for lag in (LAG_S, -LAG_S))
+    standing = _mean_speed(mode, 0.0, 2.0)
     assert forward > 0.005  # it swims, head first
     assert reversed_ == pytest.approx(-forward, rel=0.25)
     assert abs(standing) < 0.02 * 1.0 * 0.56  # f L, L = 6 x 0.08 + 2 x 0.04

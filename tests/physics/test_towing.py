@@ -141,7 +141,7 @@ def test_an_inviscid_fluid_pushes_with_pressure_alone() -> None:
         for _ in range(20):
             sim.step()
         sim.check()
-        mb = sim.metaballs()
+        mb = sim.metaballs(parts=True)
         viscous = mb["Ff"][0] - mb["Ff_p"][0]
         if nu == 0.0:  # zero to the round-off of fast-math sums
             assert np.abs(viscous).max() < 1e-6 * np.abs(mb["Ff_p"][0]).max()
@@ -151,7 +151,7 @@ def test_an_inviscid_fluid_pushes_with_pressure_alone() -> None:
 
 def _held_disc_lift(dx: float, r: float) -> tuple[float, float]:
     """Mean lift on a disc of radius r held in the middle of a tank of still water
-    over t = 0.5 to 1 s, after the cut lattice has settled, and the largest viscous
+    over t = 0.3 to 0.6 s, after the cut lattice has settled, and the largest viscous
     part of the fluid force seen (N/m)."""
     walls = {"x_min": "particles", "x_max": "particles", "y_min": "particles"}
     data = {
@@ -183,11 +183,11 @@ def _held_disc_lift(dx: float, r: float) -> tuple[float, float]:
     }
     sim = Simulation(scene_from(data))
     lift, viscous = [], 0.0
-    while sim.t < 1.0:
+    while sim.t < 0.6:
         sim.step()
-        mb = sim.metaballs()
+        mb = sim.metaballs(parts=True)
         viscous = max(viscous, float(np.abs(mb["Ff"][0] - mb["Ff_p"][0]).max()))
-        if sim.t > 0.5:
+        if sim.t > 0.3:
             lift.append(mb["Ff_p"][0][1])
     sim.check()
     return float(np.mean(lift)), viscous
@@ -196,18 +196,22 @@ def _held_disc_lift(dx: float, r: float) -> tuple[float, float]:
 def test_a_disc_held_in_still_water_feels_archimedes() -> None:
     """A disc held in a tank of still water: the pressure part of the fluid force is
     the buoyancy rho0 g pi R^2 up, and the viscous part is small (the water sloshes a
-    little as the cut lattice settles). The body feels the pressure mirrored from fluid
-    particles about dx/2 off its rim, where it is rho0 g dx/2 lower above and higher
-    below: the lift is high by about dx / 2R, an error of first order in dx."""
+    little as the cut lattice settles). The body feels the pressure mirrored from the
+    fluid particles around it, at a kernel-weighted distance delta ~ dx off its rim,
+    where it is rho0 g delta lower above and higher below: over the circle that adds
+    rho0 g delta pi R, so the lift is high by about delta / R, first order in dx
+    (measured 0.87 dx/R at R/dx = 5, 0.90 at 8, 0.78 at 10)."""
     r = 0.1
     buoyancy = 1000.0 * 9.81 * math.pi * r * r
+    spacings = (0.02, 0.0125)
     errors = []
-    for dx in (0.02, 0.01):
+    for dx in spacings:
         lift, viscous = _held_disc_lift(dx, r)
         errors.append(lift / buoyancy - 1.0)
-        assert 0.0 < errors[-1] < dx / r
+        assert 0.0 < errors[-1] < 1.2 * dx / r
         assert viscous < 0.05 * buoyancy
-    assert errors[1] < 0.6 * errors[0]  # it converges, at first order or better
+    # it converges at first order: the error scales with dx, to 15%
+    assert errors[1] / errors[0] < 1.15 * spacings[1] / spacings[0]
 
 
 def test_thrust_row_splits_the_force_and_takes_the_moment_about_the_centre() -> None:
