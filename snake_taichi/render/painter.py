@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
+from ..config.derived import reference_speed
 from ..errors import ConfigError
 from ..physics.domain import Box
 from ..physics.model import Simulation
@@ -83,7 +84,7 @@ def colour_range(sim: Simulation) -> tuple[float, float]:
     if hi > lo:
         return lo, hi
     der, mode = sim.der, sim.scene.render.color_by
-    u = sim.scene.sph.reference_speed
+    u = reference_speed(sim.scene)  # U_ref as c0 takes it (0 in the scene: from the gait)
     if mode == "speed":
         return 0.0, u
     if mode == "pressure":

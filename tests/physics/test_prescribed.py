@@ -183,12 +183,13 @@ def test_mirror_controls_on_a_symmetric_swimmer(mode) -> None:
     mirror needs no phase shift): it swims backwards at the same speed, and the
     standing wave, its own mirror image, does not swim (issue 24). The symmetry holds
     at every instant, the start's transient included; what breaks it is round-off,
-    which the flow's chaos amplifies at R = 2 dx: changing c0 by 1.6% moved the
-    prescribed swimmer's speeds by up to 8% (+0.0097 / -0.0099, +0.0103 / -0.0091,
-    +0.0095 / -0.0109 m/s), the curvature swimmer's +0.0317 / -0.0316 and +0.0330 /
-    -0.0292. So the band is 25%, the sum of two such scatters and a margin: the
-    issue's 10% is within this resolution's scatter, not above it. The standing
-    waves stayed under 0.0005 m/s against 0.02 f L = 0.011."""
+    which the flow's chaos amplifies at R = 2 dx. Here: prescribed +0.0104 / -0.0091
+    m/s, curvature +0.0304 / -0.0295, the standing waves under 0.0008. In a 2 m
+    channel over t = 2 to 4 s, changing c0 by 1.6% moved the prescribed swimmer's
+    speeds by up to 8% (+0.0097 / -0.0099, +0.0103 / -0.0091, +0.0095 / -0.0109) and
+    the curvature swimmer's from +0.0317 / -0.0316 to +0.0330 / -0.0292. So the band
+    is 25%, the sum of two such scatters and a margin: the issue's 10% is within this
+    resolution's scatter, not above it. The standing wave's bound is 0.02 f L."""
     forward, reversed_ = (_mean_speed(mode, lag, 3.0) for lag in (LAG_S, -LAG_S))
     standing = _mean_speed(mode, 0.0, 2.0)
     assert forward > 0.005  # it swims, head first

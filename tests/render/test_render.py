@@ -225,3 +225,17 @@ def test_resume_appends_to_the_video(tmp_path) -> None:
     total, size = decode(out / "swim.mp4")
     assert first == 7 and len(frames) == 13 and total == 13 and size == (320, 32)
     assert not list(out.glob("swim_part*.mp4"))
+
+
+def test_the_colour_range_follows_the_gait_when_no_reference_speed_is_given() -> None:
+    """With sph.reference_speed = 0 the speed colours span U_ref as c0 takes it."""
+    from types import SimpleNamespace
+
+    from snake_taichi.config import derive
+    from snake_taichi.config.derived import reference_speed
+    from snake_taichi.render.painter import colour_range
+
+    scene = preset("sea_snake", sph__reference_speed=0.0, render__range=[0.0, 0.0])
+    fake = SimpleNamespace(scene=scene, der=derive(scene))
+    lo, hi = colour_range(fake)
+    assert lo == 0.0 and hi == reference_speed(scene) > 0.0
