@@ -135,8 +135,8 @@ LAG_S = 2 * math.pi / 6  # seven metaballs: the wave spans one body wavelength
 
 
 def _mean_speed(mode: str, lag: float, end: float) -> float:
-    """U along the body's mean axis from t = 1 s to ``end`` (whole cycles after the
-    half-cycle ramp's) of a fore-aft symmetric swimmer: seven equal discs with a skin,
+    """U along the body's mean axis from t = 1 s (after the half-cycle ramp) to ``end``
+    (a linear fit, so the beat's oscillation averages out) of a fore-aft symmetric swimmer: seven equal discs with a skin,
     a uniform envelope (head_amplitude = 1), centred in a channel periodic along its
     axis, R = 2 dx."""
     gait = {"mode": mode, "head_amplitude": 1.0, "frequency": 1.0, "phase_lag": lag}
@@ -183,14 +183,15 @@ def test_mirror_controls_on_a_symmetric_swimmer(mode) -> None:
     mirror needs no phase shift): it swims backwards at the same speed, and the
     standing wave, its own mirror image, does not swim (issue 24). The symmetry holds
     at every instant, the start's transient included; what breaks it is round-off,
-    which the flow's chaos amplifies at R = 2 dx. Here: prescribed +0.0104 / -0.0091
-    m/s, curvature +0.0304 / -0.0295, the standing waves under 0.0008. In a 2 m
+    which the flow's chaos amplifies at R = 2 dx. Here (t = 1 to 2.5 s): prescribed
+    +0.0106 / -0.0094 m/s, curvature +0.0331 / -0.0320; to 3 s +0.0104 / -0.0091 and
+    +0.0304 / -0.0295, the standing waves under 0.0008 (to 2 s). In a 2 m
     channel over t = 2 to 4 s, changing c0 by 1.6% moved the prescribed swimmer's
     speeds by up to 8% (+0.0097 / -0.0099, +0.0103 / -0.0091, +0.0095 / -0.0109) and
     the curvature swimmer's from +0.0317 / -0.0316 to +0.0330 / -0.0292. So the band
     is 25%, the sum of two such scatters and a margin: the issue's 10% is within this
     resolution's scatter, not above it. The standing wave's bound is 0.02 f L."""
-    forward, reversed_ = (_mean_speed(mode, lag, 3.0) for lag in (LAG_S, -LAG_S))
+    forward, reversed_ = (_mean_speed(mode, lag, 2.5) for lag in (LAG_S, -LAG_S))
     standing = _mean_speed(mode, 0.0, 2.0)
     assert forward > 0.005  # it swims, head first
     assert reversed_ == pytest.approx(-forward, rel=0.25)
