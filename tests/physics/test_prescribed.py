@@ -136,9 +136,9 @@ LAG_S = 2 * math.pi / 6  # seven metaballs: the wave spans one body wavelength
 
 def _mean_speed(mode: str, lag: float, end: float) -> float:
     """U along the body's mean axis from t = 1 s (after the half-cycle ramp) to ``end``
-    (a linear fit, so the beat's oscillation averages out) of a fore-aft symmetric swimmer: seven equal discs with a skin,
-    a uniform envelope (head_amplitude = 1), centred in a channel periodic along its
-    axis, R = 2 dx."""
+    (a linear fit: the beat's oscillation averages out) of a fore-aft symmetric
+    swimmer: seven equal discs with a skin, a uniform envelope (head_amplitude = 1),
+    centred in a channel periodic along its axis, R = 2 dx."""
     gait = {"mode": mode, "head_amplitude": 1.0, "frequency": 1.0, "phase_lag": lag}
     gait |= {"start": "ramp", "ramp_cycles": 0.5}
     body = {"count": 7, "radius": [0.04], "mass_ratio": 1.0, "spacing": 0.08, "skin": True}
