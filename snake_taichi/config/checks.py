@@ -56,6 +56,7 @@ def _check_domain(scene: Scene, source: str) -> None:
     for ax in range(dim):
         if dom.upper[ax] - dom.lower[ax] < 2 * dx:
             _fail(source, "fluid.spacing", f"got {dx}; allowed: at most half the domain's extent")
+    _check_wall_layers(scene, source)
     reach = list_radius(SUPPORT * scene.sph.h_factor * dx, scene.sph.neighbour_skin)
     for ax in range(dim):
         extent = dom.upper[ax] - dom.lower[ax]
@@ -67,6 +68,23 @@ def _check_domain(scene: Scene, source: str) -> None:
                 f"radii, 3 (1 + sph.neighbour_skin) 2 sph.h_factor fluid.spacing = "
                 f"{PERIODIC_RADII * reach:.4g} m",
             )
+
+
+def _check_wall_layers(scene: Scene, source: str) -> None:
+    """Particle walls at least one kernel support deep: a fluid particle at the wall
+    must find wall particles across its whole support (Adami et al. 2012, section 2.3),
+    or the pressure that holds it off has a hole and it tunnels through."""
+    walls = scene.domain.walls
+    if not any(getattr(walls, name) == "particles" for name in WALL_NAMES):
+        return
+    need = math.ceil(SUPPORT * scene.sph.h_factor - 1e-9)
+    if walls.layers < need:
+        _fail(
+            source,
+            "domain.walls.layers",
+            f"got {walls.layers}; allowed: at least {need}, the kernel support "
+            f"2 sph.h_factor = {SUPPORT * scene.sph.h_factor:g} spacings",
+        )
 
 
 def _check_fluid(scene: Scene, source: str) -> None:

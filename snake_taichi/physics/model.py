@@ -118,6 +118,8 @@ class Simulation:
             self.bodies.kick(0.5 * dt)
             self.bodies.drift(dt, t)
             self.bodies.place_particles()
+            if ti.static(self.bodies.has_skin):
+                self.bodies.refresh_volumes(self.grid)
         self.grid.displacement_stage()
 
     @ti.kernel
@@ -126,6 +128,8 @@ class Simulation:
         if ti.static(self.bodies.active):
             self.bodies.place_particles()
         self.grid.rebuild_stage()
+        if ti.static(self.bodies.has_skin):  # again: the cells may be new to a moved body
+            self.bodies.refresh_volumes(self.grid)
 
     @ti.kernel
     def _forces_kernel(self, t: ti.f32, dt: ti.f32):

@@ -20,7 +20,7 @@ COLUMNS = (
     "X V M I R phase amplitude gait_omega curving kappa heading_gain heading_target "
     "turn_cap course_origin heading_lp ramp ks cs kb rest prev next first last "
     "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi "
-    "towed tow_velocity tow_amplitude tow_omega tow_ramp start prescribed lateral"
+    "towed tow_velocity tow_amplitude tow_omega tow_ramp start prescribed lateral skinned"
 ).split()
 
 # what a gait sets, and a live change of the gait reloads (the ramp keeps its start)
@@ -81,6 +81,7 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
         "follow": int(g.direction == "normal"),
         "fixed_normal": fixed_normal,
         "kernel_coupled": int(b.coupling == "kernel"),
+        "skinned": int(b.skin and b.coupling == "boundary"),
         **_tow_constants(b),
     }
 

@@ -82,6 +82,17 @@ def test_bad_body_input(capsys, tmp_path, override, fragments) -> None:
     assert_one_line(err, *fragments)
 
 
+def test_particle_walls_span_the_kernel_support(capsys, tmp_path) -> None:
+    # a wider kernel needs deeper walls: with h = 2 dx the support is 4 spacings, and 3
+    # layers let a fluid particle through (a towed-cylinder run tunnelled at t = 12.7 s)
+    dam = SCENES / "dam_break.toml"
+    code, err = run_cli(capsys, tmp_path, ["check", str(dam), "--set", "sph.h_factor=2.0"])
+    assert code == 2
+    assert_one_line(err, "domain.walls.layers", "got 3", "at least 4")
+    args = ["check", str(dam), "--set", "sph.h_factor=2.0", "--set", "domain.walls.layers=4"]
+    assert run_cli(capsys, tmp_path, args)[0] == 0
+
+
 def test_kernel_coupling_needs_summation_density(capsys, tmp_path) -> None:
     # kernel-mode metaballs add their solid share to rho only in the summation density
     args = ["run", str(SEA_SNAKE), "--no-render", "--set", "bodies.0.coupling=kernel"]

@@ -540,3 +540,34 @@ def test_an_internal_gait_starts_without_net_momentum() -> None:
     mb = sim.metaballs()
     c1 = (mb["M"][:, None] * mb["X"]).sum(axis=0) / mb["M"].sum()
     assert np.abs(c1 - c0).max() < 1e-3  # m, against 0.4 m of drift at 0.19 m/s
+
+
+def test_skin_volumes_follow_the_chains_shape() -> None:
+    # A skinned chain's Akinci volumes are recomputed every step from where its
+    # boundary particles are: at rest they are the set-up's, and once the chain is bent
+    # and stretched they are Akinci's eq. 4 over the new positions (numpy's copy of it),
+    # which differs from the rest volumes by far more than the tolerance.
+    from snake_taichi.physics.particles import BODY
+    from snake_taichi.setup.boundary import akinci_volumes
+
+    sim = Simulation(free_body_box(0.0, False, skin=True))
+    rho0, h = sim.der.rho0, sim.der.h
+
+    def body_masses():
+        kind, pid = sim.ps.kind.to_numpy(), sim.ps.pid.to_numpy()
+        b = kind == BODY
+        return pid[b], sim.ps.mass.to_numpy()[b], sim.ps.x.to_numpy()[b].astype(np.float64)
+
+    pid, mass, _ = body_masses()
+    rest = sim.layout.mass[pid]
+    assert np.abs(mass / rest - 1.0).max() < 1e-5
+    X = sim.bodies.X.to_numpy()
+    turn = math.radians(40.0)
+    X[2] = X[1] + 0.3 * np.array([-math.cos(turn), math.sin(turn)])  # head first, along -x
+    sim.bodies.X.from_numpy(X)
+    sim.state_changed()
+    sim.step()  # places the boundary particles on the new shape, then their volumes
+    pid, mass, x = body_masses()
+    expect = rho0 * akinci_volumes(x, sim.scene.sph.kernel, h)
+    assert np.abs(mass / expect - 1.0).max() < 1e-4
+    assert np.abs(mass / sim.layout.mass[pid] - 1.0).max() > 0.1

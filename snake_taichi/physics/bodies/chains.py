@@ -53,6 +53,9 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
             scene.fluid.enabled
         )
+        self.has_skin = any(c.body.skin and c.body.coupling == "boundary" for c in chains) and (
+            bool(scene.fluid.enabled)
+        )
         self.stretch_limit = 0.5  # largest |d - L0| / L0 of a link before a run stops
         self.omega_spring = 0.0
         if self.active:
@@ -98,6 +101,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         self.follow = i32s()  # 1: actuation along the local body normal
         self.fixed_normal = f32v()  # fixed transverse direction
         self.kernel_coupled = i32s()  # 1: kernel coupling, 0: boundary particles
+        self.skinned = i32s()  # 1: boundary particles with a skin (volumes follow the strain)
         self.disc_lo, self.disc_hi = i32s(), i32s()  # pid range of its boundary particles
         self.skin_lo, self.skin_hi = i32s(), i32s()  # pid range of the skin of link (k, k+1)
         self.towed = i32s()  # 1: the motion is prescribed (towing), 0: free

@@ -44,6 +44,42 @@ class Coupling:
                 ps.x[i] = self.domain.wrap(x)
                 ps.v[i] = v
 
+    @ti.func
+    def _metaball_of(self, pid):
+        """The metaball a boundary particle rides on: its disc's, or its link's first."""
+        k = self.ps.owner[pid]
+        if k < 0:
+            k = self.ps.link[pid]
+        return k
+
+    @ti.func
+    def refresh_volumes(self, grid: ti.template()):
+        """A skinned chain's boundary volumes from where its particles are now: V_b = 1 /
+        sum_b' W(x_b - x_b') over the chain's boundary particles (Akinci et al. 2012,
+        eq. 4, as at rest in ``setup/layout.py``), mass rho0 V_b. A link's skin strains
+        as the link stretches and bends (q n stays, sigma d does not), and frozen rest
+        volumes would weigh a stretched skin's thinned particles as if still packed.
+        Called every step once the particles are placed, and after each rebuild: between
+        rebuilds the cells still find every partner within the support (``Grid.walk``);
+        a rebuild's new cells are right for a body moved by hand too."""
+        ps = self.ps
+        for b in range(ps.n):
+            if ps.kind[b] == BODY:
+                k = self._metaball_of(ps.pid[b])
+                if self.skinned[k] == 1:
+                    chain, xb = self.first[k], ps.x[b]
+                    ci = grid.cell_of(xb)
+                    total = 0.0
+                    for s in range(grid.n_rows):
+                        for part in range(grid.n_parts(ci)):
+                            j0, j1, _ = grid.row_range(ci, s, part, 1)
+                            for j in range(j0, j1):
+                                if ps.kind[j] == BODY:
+                                    if self.first[self._metaball_of(ps.pid[j])] == chain:
+                                        r = grid.box.nearest_image(xb - ps.x[j]).norm()
+                                        total += self.kernel.w(r)
+                    ps.mass[b] = self.rho0 / total  # total >= W(0) > 0: b itself
+
     # ------------------------------------------------------------ kernel coupling
     @ti.func
     def _surface(self, d):
