@@ -131,6 +131,72 @@ def child(
     }
 
 
+def alternating(n: int, threads: int, arch: str, blocks: int, block_steps: int) -> dict:
+    """The swimming snake against the dam break at about ``n`` fluid particles, in one
+    process, block for block (called in a subprocess): each block of ``block_steps``
+    steps of one is followed by one of the other, rebuilds and all, so that both see the
+    machine in the same seconds; the ratio is the median over the pairs of blocks."""
+    import taichi as ti
+
+    from snake_taichi.physics.model import Simulation
+    from snake_taichi.run import checkpoint
+
+    sims = {}
+    for case in ("dam_break", SWIMMING):
+        sim = Simulation(scene_for(case, n), arch=arch, threads=threads)
+        if case == SWIMMING:
+            checkpoint.load(sim, Path(os.environ["BENCH_CHECKPOINT"]))
+        for _ in range(3):
+            sim.step()
+        sims[case] = sim
+    ms: dict[str, list[float]] = {case: [] for case in sims}
+    for _ in range(blocks):
+        for case, sim in sims.items():
+            ti.sync()
+            t = time.perf_counter()
+            for _ in range(block_steps):
+                sim.step()
+            ti.sync()
+            ms[case].append(1e3 * (time.perf_counter() - t) / block_steps)
+    n_fluid = {case: sim.n_fluid for case, sim in sims.items()}
+    cost = {case: [m / n_fluid[case] for m in ms[case]] for case in sims}
+    ratios = [s / d for s, d in zip(cost[SWIMMING], cost["dam_break"], strict=True)]
+    return {
+        "threads": threads,
+        "n_fluid": n_fluid,
+        "ms_per_step": {case: statistics.median(v) for case, v in ms.items()},
+        "ratio": statistics.median(ratios),
+        "ratio_range": [min(ratios), max(ratios)],
+        "pairs": blocks,
+        "block_steps": block_steps,
+    }
+
+
+def run_alternating(n: int, threads: int, arch: str, quick: bool, checkpoint: Path) -> dict:
+    """:func:`alternating` in a child process."""
+    blocks, steps = (2, 5) if quick else (9, 40)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "BENCH_CHECKPOINT": str(checkpoint)}
+    args = [sys.executable, "-m", "bench", "--child-alternating", str(n), str(threads), arch]
+    out = subprocess.run([*args, str(blocks), str(steps)], capture_output=True, text=True,
+                         env=env, cwd=ROOT)  # fmt: skip
+    if out.returncode != 0:
+        raise RuntimeError(f"alternating n={n}: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def alternating_lines(results: list[dict]) -> list[str]:
+    """The block-for-block ratios, one line per thread count."""
+    return [
+        f"\nswimming snake / dam break, block for block in one process at {a['threads']} "
+        f"thread(s): {a['ratio']:.2f} per fluid particle-step (median of {a['pairs']} pairs "
+        f"of {a['block_steps']}-step blocks, {a['ratio_range'][0]:.2f} to "
+        f"{a['ratio_range'][1]:.2f}; {a['ms_per_step'][SWIMMING]:.2f} against "
+        f"{a['ms_per_step']['dam_break']:.2f} ms/step at N = {a['n_fluid'][SWIMMING]} and "
+        f"{a['n_fluid']['dam_break']}; issue 23 asks for at most 1.25)"
+        for a in results
+    ]
+
+
 def field_bytes(sim) -> int:
     """Bytes of every Taichi field the simulation allocated (all 32-bit)."""
     import taichi as ti
@@ -469,6 +535,10 @@ def main(argv: list[str] | None = None) -> int:
         res = child(case, int(n), int(threads), arch, int(blocks), int(steps), render == "1")
         print(json.dumps(res))
         return 0
+    if argv and argv[0] == "--child-alternating":
+        n, threads, arch, blocks, steps = argv[1:6]
+        print(json.dumps(alternating(int(n), int(threads), arch, int(blocks), int(steps))))
+        return 0
     p = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--arch", default="cpu")
@@ -531,9 +601,15 @@ def main(argv: list[str] | None = None) -> int:
                 f"warm start {res['warm_compile_s']:.1f} s",
                 flush=True,
             )
+    pairs = []
+    if "dam_break" in args.cases:  # the swimmer's ratio, block for block (issue 23, target 3)
+        for n in (n for case, n in plan if case == SWIMMING):
+            start = swimming_checkpoint(n, args.quick)
+            pairs += [run_alternating(n, t, args.arch, args.quick, start) for t in args.threads]
     host = machine(before, reference_ms())
-    data = {"rows": rows, "probe": probes, "fields": FIELDS, "machine": host}
-    table = markdown(rows, host) + ("\n" + probe_markdown(probes, rows) if probes else "")
+    data = {"rows": rows, "probe": probes, "alternating": pairs, "fields": FIELDS, "machine": host}
+    table = markdown(rows, host) + "".join(line + "\n" for line in alternating_lines(pairs))
+    table += "\n" + probe_markdown(probes, rows) if probes else ""
     (out / "bench.json").write_text(json.dumps(data, indent=1))
     (out / "bench.md").write_text(table)
     plot(rows, out / "scaling.png")

@@ -53,6 +53,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         self.has_kernel = any(c.body.coupling == "kernel" for c in chains) and bool(
             scene.fluid.enabled
         )
+        self.one_chain = len(chains) <= 1  # every boundary particle is the chain's own
         self.has_skin = any(c.body.skin and c.body.coupling == "boundary" for c in chains) and (
             bool(scene.fluid.enabled)
         )

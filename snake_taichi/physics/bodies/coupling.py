@@ -74,10 +74,12 @@ class Coupling:
                         for part in range(grid.n_parts(ci)):
                             j0, j1, _ = grid.row_range(ci, s, part, 1)
                             for j in range(j0, j1):
-                                if ps.kind[j] == BODY:
-                                    if self.first[self._metaball_of(ps.pid[j])] == chain:
-                                        r = grid.box.nearest_image(xb - ps.x[j]).norm()
-                                        total += self.kernel.w(r)
+                                r = grid.box.nearest_image(xb - ps.x[j]).norm()
+                                ok = ps.kind[j] == BODY  # the kernel is zero past the support
+                                if ti.static(not self.one_chain):  # gathers: the chain of j
+                                    if ok and r < self.support:
+                                        ok = self.first[self._metaball_of(ps.pid[j])] == chain
+                                total += ti.select(ok, self.kernel.w(r), 0.0)
                     ps.mass[b] = self.rho0 / total  # total >= W(0) > 0: b itself
 
     # ------------------------------------------------------------ kernel coupling
