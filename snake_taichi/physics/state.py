@@ -21,10 +21,10 @@ PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw
 BODY_FIELDS = {
     **{k: k for k in ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")},
     "hbar": "heading_lp",
-    **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L")},
+    **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L", "course_speed")},
 }
 # body fields that states saved before them lack (their starting values stay)
-NEWER_BODY_FIELDS = ("pk_com", "pk_vcom", "pk_theta", "pk_L")
+NEWER_BODY_FIELDS = ("pk_com", "pk_vcom", "pk_theta", "pk_L", "course_speed")
 SCALARS = ("t", "steps", "dt", "stats")
 
 

@@ -447,9 +447,10 @@ def test_kernel_mode_snake_stays_stable_and_apart() -> None:
     assert abs(drift) < 0.05
 
 
-def small_swimmer(gain: float, heading: float) -> Scene:
+def small_swimmer(gain: float, heading: float, wave: float = 1.0) -> Scene:
     """Seven metaballs with the curvature gait (one wavelength on the body) in a
-    periodic 1.6 m x 1.2 m box, 4 fluid particles across a metaball (5,113 in all)."""
+    periodic 1.6 m x 1.2 m box, 4 fluid particles across a metaball (5,113 in all);
+    wave = -1 reverses the wave, and the swimmer goes tail first."""
     n = 7
     data = {
         "domain": {
@@ -478,7 +479,7 @@ def small_swimmer(gain: float, heading: float) -> Scene:
                     "mode": "curvature",
                     "curvature": 6.0,
                     "head_amplitude": 0.5,
-                    "phase_lag": 2 * math.pi / (n - 1),
+                    "phase_lag": wave * 2 * math.pi / (n - 1),
                     "start": "ramp",
                     "heading_gain": gain,
                     "heading": heading,
@@ -490,8 +491,10 @@ def small_swimmer(gain: float, heading: float) -> Scene:
     return scene_from(data)
 
 
-@pytest.mark.parametrize("gain, heading", [(0.0, 0.6), (3.0, 0.6), (3.0, -0.6)])
-def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
+@pytest.mark.parametrize(
+    "gain, heading, wave", [(0.0, 0.6, 1.0), (3.0, 0.6, 1.0), (3.0, -0.6, 1.0), (3.0, 0.6, -1.0)]
+)
+def test_heading_hold_turns_a_swimmer(gain: float, heading: float, wave: float) -> None:
     # The swimmer (U ~ 0.05 m/s here) swims straight on its own. Told to hold a heading
     # 0.6 rad to either side, the hold bends the body by the largest turning curvature
     # 1/L = 1.75/m (error x gain = 1.8/m), and the swimmer turns along that arc at
@@ -500,8 +503,11 @@ def test_heading_hold_turns_a_swimmer(gain: float, heading: float) -> None:
     # before and after a change of rounding) ended at 0.098 to 0.243 rad. Without the
     # hold, six such runs ended within 0.076 rad of straight (0.008 to 0.076), on
     # either side. The test asks for less than 0.1 rad without the hold, and for more
-    # than 0.05 rad on the commanded side with it.
-    sim = Simulation(small_swimmer(gain, heading))
+    # than 0.05 rad on the commanded side with it. With the wave reversed the swimmer
+    # goes tail first and a bend turns it the other way: a hold that did not take the
+    # swimming direction's sign turned its axis to -0.20 rad by 2 s and -0.24 at 4 s,
+    # away from +0.6; with the sign, +0.25 to +0.41 from 1.4 s on.
+    sim = Simulation(small_swimmer(gain, heading, wave))
     ts, hs = [], []
     while sim.t < 3.0:
         sim.step()

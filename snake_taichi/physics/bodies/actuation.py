@@ -63,7 +63,8 @@ class Actuation:
         tail like the force gait's, plus the heading hold's
         turning curvature kappa_h = clamp(g e, -1/L, 1/L): at most a turning circle of
         one body length's radius, a fraction of the gait's own curvature. The error
-        e = psi - psi_t + atan(d / L) of the low-passed heading psi steers onto the
+        e = s (psi - psi_t) + atan(d / L) of the low-passed heading psi (s = -1 for a
+        swimmer going tail first, +1 head first) steers onto the
         line through the starting centre of mass at the heading psi_t (line-of-sight
         guidance, lookahead L; d the centre's offset to the line's left), so a
         swimmer that crabs is brought back onto its course. A positive kappa_h bends
@@ -75,8 +76,16 @@ class Actuation:
             h0 = self.first[j]
             h = self.heading_lp[h0]
             d = self.course_offset[h0] * self.turn_cap[j]  # offset in body lengths
-            e = ti.atan2(h[1], h[0]) - self.heading_target[j] + ti.atan2(d, 1.0)
-            e -= 2.0 * math.pi * ti.round(e / (2.0 * math.pi))
+            turn = ti.atan2(h[1], h[0]) - self.heading_target[j]
+            turn -= 2.0 * math.pi * ti.round(turn / (2.0 * math.pi))
+            # a body that swims tail first along its bent midline turns the other way:
+            # the heading term changes sign with the swimming direction s, from +1 at
+            # U >= 0 to -1 below -2 U_s (U_s = 0.01 L f, a tenth of the standing-wave
+            # bound of the mirror controls); the offset term keeps its sign, since
+            # the lookahead then lies behind the head
+            u_s = 0.01 * self.gait_omega[j] / (2.0 * math.pi * self.turn_cap[j])
+            s = ti.math.clamp(1.0 + self.course_speed[h0] / u_s, -1.0, 1.0)
+            e = s * turn + ti.atan2(d, 1.0)
             kap += ti.math.clamp(self.heading_gain[j] * e, -self.turn_cap[j], self.turn_cap[j])
         return kap * self.rest[j]
 

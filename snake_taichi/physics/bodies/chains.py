@@ -83,6 +83,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         self.bend0 = f32s()  # curvature gait: rest turning angle of joint k now, rad
         self.heading_lp = f32v()  # heading hold: low-passed unit heading, at the first metaball
         self.course_offset = f32s()  # heading hold: centre of mass's offset from its line, m
+        self.course_speed = f32s()  # heading hold: mean velocity along the course, low-passed, m/s
         # --- constants
         self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
         self.phase = f32s()  # gait phase theta_i, rad

@@ -58,12 +58,18 @@ class Mechanics:
                 # HD snake) is cut to +-3 deg
                 rate = ti.min(dt * self.gait_omega[k] / math.pi, 1.0)
                 self.heading_lp[k] += rate * (self._heading(k) - self.heading_lp[k])
-                c = ti.Vector.zero(ti.f32, self.dim)
+                c, u = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
                 for j in range(k, self.last[k] + 1):
                     c += self.X[j]
+                    u += self.V[j]
                 c = c / (self.last[k] - k + 1) - self.course_origin[k]
                 a = self.heading_target[k]
                 self.course_offset[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
+                # the swimming direction's sign for the hold: over a whole period, so
+                # that the surge's twice-a-cycle swing does not flip it
+                u_a = (u[0] * ti.cos(a) + u[1] * ti.sin(a)) / (self.last[k] - k + 1)
+                slow = ti.min(0.5 * rate, 1.0)
+                self.course_speed[k] += slow * (u_a - self.course_speed[k])
 
     @ti.func
     def _towed_at(self, k, t):
