@@ -11,6 +11,7 @@ import pytest
 from snake_taichi.config import apply_override, read_toml, scene_from_dict
 from snake_taichi.config.schema import Scene
 from snake_taichi.physics import backend
+from snake_taichi.physics.particles import BODY
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
@@ -96,7 +97,13 @@ def vulkan():
 
 def assert_same_particles(sim, kind0: np.ndarray, mass0: np.ndarray) -> None:
     """Each particle once, with its own kind and mass: a reorder that duplicated one
-    particle and dropped another fails here (a sum of equal masses would not)."""
+    particle and dropped another fails here (a sum of equal masses would not). A
+    skinned chain's boundary masses follow its shape (Bodies.refresh_volumes), so
+    there they are only checked to be positive; every other mass is its own."""
     pid = sim.get_state()["ps_pid"]
     assert np.array_equal(np.sort(pid), np.arange(len(kind0)))
-    assert np.array_equal(sim.kinds(), kind0) and np.array_equal(sim.masses(), mass0)
+    kind, mass = sim.kinds(), sim.masses()
+    assert np.array_equal(kind, kind0)
+    fixed = kind != BODY if sim.bodies.has_skin else np.ones(len(kind), bool)
+    assert np.array_equal(mass[fixed], mass0[fixed])
+    assert np.all(mass[~fixed] > 0.0)

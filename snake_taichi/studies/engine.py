@@ -49,13 +49,18 @@ class Engine:
         self.stop_name = f"snake-taichi-stop-{uuid.uuid4().hex}"
         self.stopped = False
         self._local: Any = None
+        self._local_workers = 0  # the LocalCluster's workers; 0 for any other cluster
         self.client: Any = None
 
     def __enter__(self) -> Engine:
         from distributed import Client, Event
 
         self.client = Client(self._make_cluster())
-        self.client.wait_for_workers(1, timeout=600)
+        # all of a local cluster's workers, so that the first cases go out to every
+        # one: _slots() counts the workers the client last heard of, and with one
+        # the second case of a loaded 2-worker sweep began after the first had ended
+        # (3 s of sea_snake); someone else's cluster may still be scaling up
+        self.client.wait_for_workers(self._local_workers or 1, timeout=600)
         self.event = Event(self.stop_name, client=self.client)
         return self
 
@@ -82,6 +87,7 @@ class Engine:
 
         dask.config.set({"distributed.scheduler.allowed-failures": RETRIES})
         n = self.workers or max(1, (os.cpu_count() or 1) // self.threads)
+        self._local_workers = n
         self._local = LocalCluster(
             n_workers=n,
             threads_per_worker=1,  # one case at a time per worker; the case has T threads
