@@ -21,10 +21,13 @@ PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw
 BODY_FIELDS = {
     **{k: k for k in ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")},
     "hbar": "heading_lp",
-    **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L", "course_speed")},
+    **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L")},
+    **{k: k for k in ("course_offset", "course_speed", "hold_h", "hold_d", "hold_u")},
+    **{k: k for k in ("hold_next", "hold_slot")},
 }
 # body fields that states saved before them lack (their starting values stay)
-NEWER_BODY_FIELDS = ("pk_com", "pk_vcom", "pk_theta", "pk_L", "course_speed")
+NEWER_BODY_FIELDS = ("pk_com", "pk_vcom", "pk_theta", "pk_L", "course_offset", "course_speed")
+NEWER_BODY_FIELDS += ("hold_h", "hold_d", "hold_u", "hold_next", "hold_slot")
 SCALARS = ("t", "steps", "dt", "stats")
 
 

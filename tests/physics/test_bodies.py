@@ -491,6 +491,37 @@ def small_swimmer(gain: float, heading: float, wave: float = 1.0) -> Scene:
     return scene_from(data)
 
 
+def test_heading_hold_does_not_see_the_bodys_swing() -> None:
+    # In vacuum the torque-free curvature gait swings the chain's mean link direction
+    # at the gait's frequency f. The hold's heading is the mean over the last period
+    # of 16 samples evenly spaced in time, which has no response at f to 15 f: it
+    # stays still where the swing is not. (The first-order low-pass of time constant
+    # 1 / (2f) it replaced passed 1 / sqrt(1 + pi^2) = 30% of the swing.) A gain of
+    # 1e-6 runs the hold without steering the body.
+    scene = preset(
+        "sea_snake_hd",
+        fluid__enabled=False,
+        bodies__0__gait__heading_gain=1e-6,
+        render__enabled=False,
+    )
+    sim = Simulation(scene)
+    ts, swing, held = [], [], []
+    while sim.t < 3.5:
+        sim.step()
+        sim.check()
+        if sim.steps % 10 == 0 and sim.t > 2.0:  # after the one-cycle ramp and a period
+            X = sim.metaballs()["X"]
+            d = X[:-1] - X[1:]
+            s = (d / np.linalg.norm(d, axis=1)[:, None]).sum(axis=0)
+            h = sim.bodies.heading_lp.to_numpy()[0]
+            ts.append(sim.t)
+            swing.append(math.atan2(s[1], s[0]))
+            held.append(math.atan2(h[1], h[0]))
+    swing_pp, held_pp = np.ptp(swing), np.ptp(held)
+    assert swing_pp > 0.02  # rad: there is a swing to filter
+    assert held_pp < 0.1 * swing_pp
+
+
 @pytest.mark.parametrize(
     "gain, heading, wave", [(0.0, 0.6, 1.0), (3.0, 0.6, 1.0), (3.0, -0.6, 1.0), (3.0, 0.6, -1.0)]
 )
@@ -498,15 +529,16 @@ def test_heading_hold_turns_a_swimmer(gain: float, heading: float, wave: float) 
     # The swimmer (U ~ 0.05 m/s here) swims straight on its own. Told to hold a heading
     # 0.6 rad to either side, the hold bends the body by the largest turning curvature
     # 1/L = 1.75/m (error x gain = 1.8/m), and the swimmer turns along that arc at
-    # ~U/L ~ 0.09 rad/s: ~0.2 rad in the 2 s after the one-cycle ramp. How far it has
-    # turned at 3 s is chaotic: six runs whose fluid started 1e-7 m apart (the code
-    # before and after a change of rounding) ended at 0.098 to 0.243 rad. Without the
-    # hold, six such runs ended within 0.076 rad of straight (0.008 to 0.076), on
-    # either side. The test asks for less than 0.1 rad without the hold, and for more
-    # than 0.05 rad on the commanded side with it. With the wave reversed the swimmer
-    # goes tail first and a bend turns it the other way: a hold that did not take the
-    # swimming direction's sign turned its axis to -0.20 rad by 2 s and -0.24 at 4 s,
-    # away from +0.6; with the sign, +0.25 to +0.41 from 1.4 s on.
+    # ~U/L ~ 0.09 rad/s or faster. How far it has turned at 3 s is chaotic: with the
+    # hold's first-order low-pass, six runs whose fluid started 1e-7 m apart ended at
+    # 0.098 to 0.243 rad; with its mean over a period, this run ends at +0.48 and
+    # -0.27 rad. Without the hold, six such runs ended within 0.076 rad of straight
+    # (0.008 to 0.076), on either side; this one at -0.04. The test asks for less than
+    # 0.1 rad without the hold, and for more than 0.05 rad on the commanded side with
+    # it. With the wave reversed the swimmer goes tail first and a bend turns it the
+    # other way: a hold that did not take the swimming direction's sign turned its
+    # axis to -0.20 rad by 2 s and -0.24 at 4 s, away from +0.6; with the sign it
+    # ends at +0.36.
     sim = Simulation(small_swimmer(gain, heading, wave))
     ts, hs = [], []
     while sim.t < 3.0:

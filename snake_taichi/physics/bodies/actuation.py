@@ -63,7 +63,7 @@ class Actuation:
         tail like the force gait's, plus the heading hold's
         turning curvature kappa_h = clamp(g e, -1/L, 1/L): at most a turning circle of
         one body length's radius, a fraction of the gait's own curvature. The error
-        e = s (psi - psi_t) + atan(d / L) of the low-passed heading psi (s = -1 for a
+        e = s (psi - psi_t) + atan(d / L) of the heading psi, its mean over a period (s = -1 for a
         swimmer going tail first, +1 head first) steers onto the
         line through the starting centre of mass at the heading psi_t (line-of-sight
         guidance, lookahead L; d the centre's offset to the line's left), so a

@@ -22,7 +22,7 @@ from ..kernels import Kernel
 from ..particles import Particles
 from .actuation import Actuation
 from .coupling import KERNEL_BLOCKS, SURFACE_SAMPLES, Coupling
-from .mechanics import Mechanics
+from .mechanics import HOLD_SAMPLES, Mechanics
 from .prescribed import Prescribed
 
 
@@ -81,9 +81,15 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         # acceleration, at its first metaball (scratch, refreshed every step)
         self._net_acc, self._net_com, self._net_alpha = f32v(), f32v(), f32s()
         self.bend0 = f32s()  # curvature gait: rest turning angle of joint k now, rad
-        self.heading_lp = f32v()  # heading hold: low-passed unit heading, at the first metaball
-        self.course_offset = f32s()  # heading hold: centre of mass's offset from its line, m
-        self.course_speed = f32s()  # heading hold: mean velocity along the course, low-passed, m/s
+        # heading hold, at the first metaball: the means over the last gait period of
+        # the heading, the centre of mass's offset from its line (m) and its velocity
+        # along the line (m/s), from HOLD_SAMPLES samples a period (hold_*), the next
+        # sample's time (s) and slot
+        self.heading_lp, self.course_offset, self.course_speed = f32v(), f32s(), f32s()
+        self.hold_h = ti.Vector.field(dim, ti.f32, (n, HOLD_SAMPLES))
+        self.hold_d = ti.field(ti.f32, (n, HOLD_SAMPLES))
+        self.hold_u = ti.field(ti.f32, (n, HOLD_SAMPLES))
+        self.hold_next, self.hold_slot = f32s(), i32s()
         # --- constants
         self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
         self.phase = f32s()  # gait phase theta_i, rad
@@ -174,6 +180,10 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
                 field[k] = i[k, col]
             self.phi[k] = 0.0
             self.omega[k] = 0.0
+            for j in ti.static(range(HOLD_SAMPLES)):  # a period at the starting heading
+                self.hold_h[k, j] = self.heading_lp[k]
+                self.hold_d[k, j] = 0.0
+                self.hold_u[k, j] = 0.0
         if ti.static(self.has_prescribed):
             self._start_prescribed()
 

@@ -14,6 +14,8 @@ import taichi as ti
 
 from ...setup.metaballs import CONTACT_FACTOR
 
+HOLD_SAMPLES = 16  # heading hold: samples per gait period (Mechanics._sample_course)
+
 
 class Mechanics:
     """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the mechanics."""
@@ -53,23 +55,39 @@ class Mechanics:
                     self._prescribed_drift(k, dt, t)
         for k in range(self.n):
             if self.heading_gain[k] > 0.0 and k == self.first[k]:
-                # first-order low-pass, time constant half a gait period: the hold
-                # sees the swimming direction, and the body's swing (+-10 deg on the
-                # HD snake) is cut to +-3 deg
-                rate = ti.min(dt * self.gait_omega[k] / math.pi, 1.0)
-                self.heading_lp[k] += rate * (self._heading(k) - self.heading_lp[k])
-                c, u = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
-                for j in range(k, self.last[k] + 1):
-                    c += self.X[j]
-                    u += self.V[j]
-                c = c / (self.last[k] - k + 1) - self.course_origin[k]
-                a = self.heading_target[k]
-                self.course_offset[k] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
-                # the swimming direction's sign for the hold: over a whole period, so
-                # that the surge's twice-a-cycle swing does not flip it
-                u_a = (u[0] * ti.cos(a) + u[1] * ti.sin(a)) / (self.last[k] - k + 1)
-                slow = ti.min(0.5 * rate, 1.0)
-                self.course_speed[k] += slow * (u_a - self.course_speed[k])
+                if t >= self.hold_next[k]:
+                    self._sample_course(k)
+                    self.hold_next[k] += 2.0 * math.pi / (HOLD_SAMPLES * self.gait_omega[k])
+
+    @ti.func
+    def _sample_course(self, k):
+        """The heading hold's inputs, as means over the last gait period of
+        HOLD_SAMPLES samples evenly spaced in time: the heading, the centre of mass's
+        offset to the left of the course and its velocity along the course. A mean of
+        N even samples over a period has no response at f to (N - 1) f, so the hold
+        does not see the body's swing (+-10 deg on the HD snake) nor the surge; a
+        first-order low-pass of time constant 1/(2f) let 30% of the swing at f
+        through, and the hold bent the whole body in time with the gait."""
+        c, u = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
+        for j in range(k, self.last[k] + 1):
+            c += self.X[j]
+            u += self.V[j]
+        nb = self.last[k] - k + 1
+        c = c / nb - self.course_origin[k]
+        a = self.heading_target[k]
+        s = self.hold_slot[k]
+        self.hold_h[k, s] = self._heading(k)
+        self.hold_d[k, s] = c[1] * ti.cos(a) - c[0] * ti.sin(a)
+        self.hold_u[k, s] = (u[0] * ti.cos(a) + u[1] * ti.sin(a)) / nb
+        self.hold_slot[k] = (s + 1) % HOLD_SAMPLES
+        h, d, ua = ti.Vector.zero(ti.f32, self.dim), 0.0, 0.0
+        for j in range(HOLD_SAMPLES):
+            h += self.hold_h[k, j]
+            d += self.hold_d[k, j]
+            ua += self.hold_u[k, j]
+        self.heading_lp[k] = h / HOLD_SAMPLES
+        self.course_offset[k] = d / HOLD_SAMPLES
+        self.course_speed[k] = ua / HOLD_SAMPLES
 
     @ti.func
     def _towed_at(self, k, t):
