@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
 OFFLINE_CACHE_BYTES = 1 << 30  # the offline cache's cap (Taichi's default: 100 MB)
 
@@ -37,6 +39,8 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     )
     if threads > 0:
         kwargs["cpu_max_num_threads"] = threads
+    if _state:  # ti.init resets the program in use: free its garbage first (see reset)
+        gc.collect()
     ti.init(**kwargs)
     frontend.memoise()
     _state["key"] = key
@@ -47,4 +51,10 @@ def reset() -> None:
     import taichi as ti
 
     _state.clear()
+    # Fields and kernels left in reference cycles are freed by the cyclic collector,
+    # whenever it next runs: after ti.reset their finalisers reach a destroyed
+    # program, and one such collection, set off by a later field's allocation,
+    # crashed a test worker with a segfault (taichi-dev/taichi#4468: a field used
+    # after reset). Collected here, they go while their program still exists.
+    gc.collect()
     ti.reset()
