@@ -16,11 +16,11 @@ import numpy as np
 from .diagnostics import stats_from
 
 PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
-# key -> Bodies field ("hbar": the heading hold's low-passed heading, so that states
+# key -> Bodies field ("hbar": the heading hold's mean heading, so that states
 # saved before the field's rename still load)
 BODY_FIELDS = {
     **{k: k for k in ("X", "V", "phi", "omega", "F", "tau", "Ff", "Fa")},
-    "hbar": "heading_lp",
+    "hbar": "heading_mean",
     **{k: k for k in ("pk_com", "pk_vcom", "pk_theta", "pk_L")},
     **{k: k for k in ("course_offset", "course_speed", "hold_h", "hold_d", "hold_u")},
     **{k: k for k in ("hold_next", "hold_slot")},

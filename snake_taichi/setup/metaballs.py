@@ -18,7 +18,7 @@ from .chain import Chain
 CONTACT_FACTOR = 1.0  # contact stiffness / spring stiffness (physics/bodies/mechanics.py)
 COLUMNS = (
     "X V M I R phase amplitude gait_omega curving kappa heading_gain heading_target "
-    "turn_cap course_origin heading_lp ramp ks cs kb rest prev next first last "
+    "turn_cap course_origin heading_mean ramp ks cs kb rest prev next first last "
     "internal follow fixed_normal kernel_coupled disc_lo disc_hi skin_lo skin_hi "
     "towed tow_velocity tow_amplitude tow_omega tow_ramp start prescribed lateral skinned"
 ).split()
@@ -69,7 +69,7 @@ def _chain_constants(ch: Chain, k0: int, der: Derived) -> dict:
         "heading_target": math.atan2(t[1], t[0]) + g.heading,
         "turn_cap": 1.0 / ch.length,
         "course_origin": ch.centres.mean(axis=0),
-        "heading_lp": t,
+        "heading_mean": t,
         "ramp": ramp,
         "ks": ks,
         "cs": cs,

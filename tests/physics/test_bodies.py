@@ -513,7 +513,7 @@ def test_heading_hold_does_not_see_the_bodys_swing() -> None:
             X = sim.metaballs()["X"]
             d = X[:-1] - X[1:]
             s = (d / np.linalg.norm(d, axis=1)[:, None]).sum(axis=0)
-            h = sim.bodies.heading_lp.to_numpy()[0]
+            h = sim.bodies.heading_mean.to_numpy()[0]
             ts.append(sim.t)
             swing.append(math.atan2(s[1], s[0]))
             held.append(math.atan2(h[1], h[0]))

@@ -63,8 +63,8 @@ class Actuation:
         tail like the force gait's, plus the heading hold's
         turning curvature kappa_h = clamp(g e, -1/L, 1/L): at most a turning circle of
         one body length's radius, a fraction of the gait's own curvature. The error
-        e = s (psi - psi_t) + atan(d / L) of the heading psi, its mean over a period (s = -1 for a
-        swimmer going tail first, +1 head first) steers onto the
+        e = s (psi - psi_t) + atan(d / L) of the heading psi, its mean over a gait
+        period (s = -1 for a swimmer going tail first, +1 head first), steers onto the
         line through the starting centre of mass at the heading psi_t (line-of-sight
         guidance, lookahead L; d the centre's offset to the line's left), so a
         swimmer that crabs is brought back onto its course. A positive kappa_h bends
@@ -74,7 +74,7 @@ class Actuation:
         kap = self.kappa[j] * ti.sin(self.gait_omega[j] * t + self.phase[j]) * self._ramp(j, t)
         if self.heading_gain[j] > 0.0:
             h0 = self.first[j]
-            h = self.heading_lp[h0]
+            h = self.heading_mean[h0]
             d = self.course_offset[h0] * self.turn_cap[j]  # offset in body lengths
             turn = ti.atan2(h[1], h[0]) - self.heading_target[j]
             turn -= 2.0 * math.pi * ti.round(turn / (2.0 * math.pi))

@@ -85,7 +85,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         # the heading, the centre of mass's offset from its line (m) and its velocity
         # along the line (m/s), from HOLD_SAMPLES samples a period (hold_*), the next
         # sample's time (s) and slot
-        self.heading_lp, self.course_offset, self.course_speed = f32v(), f32s(), f32s()
+        self.heading_mean, self.course_offset, self.course_speed = f32v(), f32s(), f32s()
         self.hold_h = ti.Vector.field(dim, ti.f32, (n, HOLD_SAMPLES))
         self.hold_d = ti.field(ti.f32, (n, HOLD_SAMPLES))
         self.hold_u = ti.field(ti.f32, (n, HOLD_SAMPLES))
@@ -181,7 +181,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
             self.phi[k] = 0.0
             self.omega[k] = 0.0
             for j in ti.static(range(HOLD_SAMPLES)):  # a period at the starting heading
-                self.hold_h[k, j] = self.heading_lp[k]
+                self.hold_h[k, j] = self.heading_mean[k]
                 self.hold_d[k, j] = 0.0
                 self.hold_u[k, j] = 0.0
         if ti.static(self.has_prescribed):

@@ -85,7 +85,7 @@ class Mechanics:
             h += self.hold_h[k, j]
             d += self.hold_d[k, j]
             ua += self.hold_u[k, j]
-        self.heading_lp[k] = h / HOLD_SAMPLES
+        self.heading_mean[k] = h / HOLD_SAMPLES
         self.course_offset[k] = d / HOLD_SAMPLES
         self.course_speed[k] = ua / HOLD_SAMPLES
 
