@@ -176,11 +176,16 @@ def run_alternating(n: int, threads: int, arch: str, quick: bool, checkpoint: Pa
     """:func:`alternating` in a child process."""
     blocks, steps = (2, 5) if quick else (9, 40)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "BENCH_CHECKPOINT": str(checkpoint)}
-    args = [sys.executable, "-m", "bench", "--child-alternating", str(n), str(threads), arch]
-    out = subprocess.run([*args, str(blocks), str(steps)], capture_output=True, text=True,
-                         env=env, cwd=ROOT)  # fmt: skip
+    args = ["--child-alternating", n, threads, arch, blocks, steps]
+    return child_json(args, env, f"alternating n={n}")
+
+
+def child_json(args: list, env: dict[str, str], what: str) -> dict:
+    """``python -m bench ARGS`` in a child process, and the JSON of its last line."""
+    cmd = [sys.executable, "-m", "bench", *map(str, args)]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if out.returncode != 0:
-        raise RuntimeError(f"alternating n={n}: {out.stderr.strip().splitlines()[-1:]}")
+        raise RuntimeError(f"{what}: {out.stderr.strip().splitlines()[-1:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -372,23 +377,8 @@ def run_child(
     env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": cache, "PYTHONPATH": str(ROOT)}
     if checkpoint is not None:
         env["BENCH_CHECKPOINT"] = str(checkpoint)
-    args = [
-        sys.executable,
-        "-m",
-        "bench",
-        "--child",
-        case,
-        str(n),
-        str(threads),
-        arch,
-        str(blocks),
-        str(block_steps),
-        "1" if render else "0",
-    ]
-    out = subprocess.run(args, capture_output=True, text=True, env=env, cwd=ROOT)
-    if out.returncode != 0:
-        raise RuntimeError(f"{case} n={n}: {out.stderr.strip().splitlines()[-1:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    args = ["--child", case, n, threads, arch, blocks, block_steps, "1" if render else "0"]
+    return child_json(args, env, f"{case} n={n}")
 
 
 # the reference probe (../shared/perf-probe, not part of the product): its two variants
