@@ -25,6 +25,7 @@ from .integrator import Integrator
 from .kernels import Kernel
 from .neighbours import Grid
 from .particles import BODY, FLUID, WALL, Particles
+from .readout import FieldBlock
 from .sampling import Sampler
 
 
@@ -58,6 +59,8 @@ class Simulation:
             layout.owner = np.asarray([-1], dtype=np.int32)
             layout.link = np.asarray([-1], dtype=np.int32)
         self.layout = layout
+        self._readouts: dict[tuple[str, ...], FieldBlock] = {}  # metaballs(): one per key set
+        self._state_blocks = None  # get_state, set_state: state.blocks
         self.n_fluid = layout.count(FLUID)
         self.n_wall = layout.count(WALL)
         self.n_body_particles = layout.count(BODY)
@@ -293,8 +296,10 @@ class Simulation:
             return {k: np.zeros((0, self.dim)) for k in vectors} | {k: np.zeros(0) for k in scalars}
         if parts:
             self._pressure_kernel()
-        b = self.bodies
-        return {k: getattr(b, k).to_numpy().astype(np.float64) for k in vectors + scalars}
+        names = tuple(vectors + scalars)
+        if names not in self._readouts:  # one kernel reads them all (physics/readout.py)
+            self._readouts[names] = FieldBlock({k: getattr(self.bodies, k) for k in names})
+        return {k: a.astype(np.float64) for k, a in self._readouts[names].read().items()}
 
     def totals(self) -> dict[str, float]:
         """Kinetic energy (J), momentum (kg m/s) per axis and mass (kg) of fluid plus bodies."""

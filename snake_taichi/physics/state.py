@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from .diagnostics import stats_from
+from .readout import FieldBlock
 
 PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
 # key -> Bodies field ("hbar": the heading hold's mean heading, so that states
@@ -35,10 +36,11 @@ SCALARS = ("t", "steps", "dt", "stats")
 def get_state(sim: Any) -> dict[str, np.ndarray]:
     """Every array an exact restart of ``sim`` needs (keys ``ps_*``, ``b_*``,
     ``grid_*``, ``t``, ``steps``, ``dt``, ``stats``)."""
-    data = {f"ps_{k}": getattr(sim.ps, k).to_numpy() for k in PARTICLE_FIELDS}
-    if sim.bodies.active:
-        data.update({f"b_{k}": getattr(sim.bodies, f).to_numpy() for k, f in BODY_FIELDS.items()})
-    data["grid_x_ref"] = sim.grid.x_ref.to_numpy()
+    particles, bodies = blocks(sim)
+    data = {f"ps_{k}": a for k, a in particles.read().items()}
+    data["grid_x_ref"] = data.pop("ps_x_ref")
+    if bodies is not None:
+        data.update({f"b_{k}": a for k, a in bodies.read().items()})
     data["grid_shape"] = np.asarray(sim.grid.shape)
     data.update(
         t=np.float64(sim.t),
@@ -53,17 +55,21 @@ def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
     """Restore what :func:`get_state` returned (raises ValueError for another scene)."""
     if data["ps_x"].shape != sim.ps.x.shape + (sim.dim,):
         raise ValueError("the state does not match this scene's particle count")
-    for k in PARTICLE_FIELDS:
-        getattr(sim.ps, k).from_numpy(data[f"ps_{k}"])
-    if sim.bodies.active:
-        for k, f in BODY_FIELDS.items():
-            if f"b_{k}" in data or k not in NEWER_BODY_FIELDS:
-                getattr(sim.bodies, f).from_numpy(data[f"b_{k}"])
+    particles, bodies = blocks(sim)
     # the saved order is sorted by the writer's cells: the lists are restored only
     # into the same cells (not, say, from the API with another neighbour skin)
     same_cells = "grid_shape" not in data or tuple(data["grid_shape"]) == sim.grid.shape
-    if "grid_x_ref" in data and same_cells:
-        sim.grid.x_ref.from_numpy(data["grid_x_ref"])
+    restore_lists = "grid_x_ref" in data and same_cells
+    arrays = {k: data[f"ps_{k}"] for k in PARTICLE_FIELDS}
+    if restore_lists:
+        arrays["x_ref"] = data["grid_x_ref"]
+    particles.write(arrays)
+    if bodies is not None:
+        for k in BODY_FIELDS:
+            if f"b_{k}" not in data and k not in NEWER_BODY_FIELDS:
+                raise KeyError(f"b_{k}")
+        bodies.write({k: data[f"b_{k}"] for k in BODY_FIELDS if f"b_{k}" in data})
+    if restore_lists:
         sim.grid.rebuild_at_reference()
     else:  # written before the neighbour lists, or for other cells: rebuild them
         sim.state_changed()
@@ -71,6 +77,20 @@ def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
     sim.steps = int(data["steps"])
     sim.dt = float(data["dt"])
     sim.stats = stats_from(data["stats"])
+
+
+def blocks(sim: Any) -> tuple[FieldBlock, FieldBlock | None]:
+    """The state's fields as two blocks, the particles' (with the lists' reference
+    positions, ``x_ref``) and the metaballs' (None without bodies), made once per
+    simulation: each reads or writes its fields with one kernel."""
+    made = getattr(sim, "_state_blocks", None)
+    if made is None:
+        fields = {k: getattr(sim.ps, k) for k in PARTICLE_FIELDS} | {"x_ref": sim.grid.x_ref}
+        bodies = None
+        if sim.bodies.active:
+            bodies = FieldBlock({k: getattr(sim.bodies, f) for k, f in BODY_FIELDS.items()})
+        made = sim._state_blocks = (FieldBlock(fields), bodies)
+    return made
 
 
 def is_state_key(key: str) -> bool:

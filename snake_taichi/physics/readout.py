@@ -1,0 +1,148 @@
+"""Many Taichi fields to and from numpy with one kernel launch each way.
+
+``Field.to_numpy()`` and ``from_numpy()`` compile a kernel for every field they touch
+(~60 ms apiece from a cold offline cache, ~20 ms from a warm one, at every start) and
+launch one per field: a simulation's state is ~30 fields. A :class:`FieldBlock` packs
+fields that share their first axis into one float32 and one int32 array, so that the
+state is read with one kernel and restored with another. Values are copied, never
+converted: :meth:`FieldBlock.read` equals each field's ``to_numpy()`` bit for bit.
+"""
+
+from collections.abc import Mapping
+
+import numpy as np
+import taichi as ti
+
+_INTS = (ti.i32,)  # the integer dtype the fields use; every other is packed as f32
+
+
+def _spec(field, column: int) -> tuple:
+    """(field, samples per row: 0 for a 1-D field, components: 0 for a scalar,
+    whether it is an integer field, its first column)."""
+    samples = field.shape[1] if len(field.shape) == 2 else 0
+    components = field.n if isinstance(field, ti.MatrixField) else 0
+    return (field, samples, components, field.dtype in _INTS, column)
+
+
+def _width(spec: tuple) -> int:
+    return max(spec[1], 1) * max(spec[2], 1)
+
+
+@ti.data_oriented
+class FieldBlock:
+    """Fields of one leading length n (1-D, or 2-D of shape (n, S); scalars or vectors
+    of f32 or i32), read and written together."""
+
+    def __init__(self, fields: Mapping[str, object]) -> None:
+        self.names = tuple(fields)
+        self.n = next(iter(fields.values())).shape[0]
+        columns = {False: 0, True: 0}  # the next column of the float and int arrays
+        specs = []
+        for name, field in fields.items():
+            if field.shape[0] != self.n or len(field.shape) > 2:
+                raise ValueError(f"{name}: shape {field.shape}, not (n,) or (n, S)")
+            spec = _spec(field, columns[field.dtype in _INTS])
+            columns[spec[3]] += _width(spec)
+            specs.append(spec)
+        self.specs = tuple(specs)
+        self.widths = (max(columns[False], 1), max(columns[True], 1))
+
+    def _shape(self, spec: tuple) -> tuple[int, ...]:
+        return (self.n,) + ((spec[1],) if spec[1] else ()) + ((spec[2],) if spec[2] else ())
+
+    def read(self) -> dict[str, np.ndarray]:
+        """Every field as its ``to_numpy()`` would give it."""
+        floats = np.empty((self.n, self.widths[0]), np.float32)
+        ints = np.empty((self.n, self.widths[1]), np.int32)
+        self._pack(floats, ints)
+        out = {}
+        for name, spec in zip(self.names, self.specs, strict=True):
+            packed = ints if spec[3] else floats
+            out[name] = packed[:, spec[4] : spec[4] + _width(spec)].reshape(self._shape(spec))
+        return out
+
+    def write(self, arrays: Mapping[str, np.ndarray]) -> None:
+        """Set the fields named in ``arrays`` (shaped as ``to_numpy()`` gives them);
+        the others keep their values."""
+        current = self.read() if set(self.names) - set(arrays) else {}
+        floats = np.empty((self.n, self.widths[0]), np.float32)
+        ints = np.empty((self.n, self.widths[1]), np.int32)
+        for name, spec in zip(self.names, self.specs, strict=True):
+            value = np.asarray(arrays[name] if name in arrays else current[name])
+            if value.shape != self._shape(spec):
+                raise ValueError(f"{name}: shape {value.shape}, not {self._shape(spec)}")
+            packed = ints if spec[3] else floats
+            packed[:, spec[4] : spec[4] + _width(spec)] = value.reshape(self.n, -1)
+        self._unpack(floats, ints)
+
+    @ti.kernel
+    def _pack(
+        self,
+        floats: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        ints: ti.types.ndarray(dtype=ti.i32, ndim=2),
+    ):
+        for k in range(self.n):
+            for spec in ti.static(self.specs):
+                for s in range(max(spec[1], 1)):  # a runtime loop: less code to compile
+                    for d in ti.static(range(max(spec[2], 1))):
+                        col = spec[4] + s * max(spec[2], 1) + d
+                        value = self._get(spec[0], k, s, d, spec[1] > 0, spec[2] > 0)
+                        if ti.static(spec[3]):
+                            ints[k, col] = value
+                        else:
+                            floats[k, col] = value
+
+    @ti.kernel
+    def _unpack(
+        self,
+        floats: ti.types.ndarray(dtype=ti.f32, ndim=2),
+        ints: ti.types.ndarray(dtype=ti.i32, ndim=2),
+    ):
+        for k in range(self.n):
+            for spec in ti.static(self.specs):
+                for s in range(max(spec[1], 1)):  # a runtime loop: less code to compile
+                    for d in ti.static(range(max(spec[2], 1))):
+                        col = spec[4] + s * max(spec[2], 1) + d
+                        if ti.static(spec[3]):
+                            self._set(spec[0], k, s, d, spec[1] > 0, spec[2] > 0, ints[k, col])
+                        else:
+                            self._set(spec[0], k, s, d, spec[1] > 0, spec[2] > 0, floats[k, col])
+
+    @ti.func
+    def _get(
+        self,
+        field: ti.template(),
+        k,
+        s,
+        d: ti.template(),
+        sampled: ti.template(),
+        vector: ti.template(),
+    ):
+        if ti.static(sampled and vector):
+            return field[k, s][d]
+        elif ti.static(sampled):
+            return field[k, s]
+        elif ti.static(vector):
+            return field[k][d]
+        else:
+            return field[k]
+
+    @ti.func
+    def _set(
+        self,
+        field: ti.template(),
+        k,
+        s,
+        d: ti.template(),
+        sampled: ti.template(),
+        vector: ti.template(),
+        value,
+    ):
+        if ti.static(sampled and vector):
+            field[k, s][d] = value
+        elif ti.static(sampled):
+            field[k, s] = value
+        elif ti.static(vector):
+            field[k][d] = value
+        else:
+            field[k] = value
