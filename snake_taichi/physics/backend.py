@@ -68,8 +68,11 @@ def compile_mode() -> str:
 def reset() -> None:
     """Forget the current initialisation so the next :func:`init` starts afresh."""
     import taichi as ti
+    from taichi.lang import impl
 
     _state.clear()
+    if impl.get_runtime().prog is None:  # nothing initialised since the last reset
+        return
     # Fields and kernels left in reference cycles are freed by the cyclic collector,
     # whenever it next runs: after ti.reset their finalisers reach a destroyed
     # program, and one such collection, set off by a later field's allocation,
