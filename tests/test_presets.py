@@ -110,7 +110,9 @@ def test_validate_runs_the_convergence_study(tmp_path, capsys) -> None:
     assert "a/dx =    4" in capsys.readouterr().out
 
 
-def test_validate_runs_the_towed_cylinder(tmp_path, capsys) -> None:
+def test_validate_runs_the_towed_cylinder(tmp_path, capsys, monkeypatch) -> None:
+    from snake_taichi.run import convergence
+
     out = tmp_path / "tow"
     args = ["validate", "--case", "towed_cylinder", "--resolutions", "4", "--duration", "0.4"]
     assert main([*args, "--out", str(out)]) == 0
@@ -120,12 +122,25 @@ def test_validate_runs_the_towed_cylinder(tmp_path, capsys) -> None:
     parts = r["drag_coefficient_pressure"] + r["drag_coefficient_viscous"]
     assert parts == pytest.approx(r["drag_coefficient"], rel=1e-5)
     assert "vs 2.05" in capsys.readouterr().out
-    # a channel 1.5 times as long and as wide, the cylinder at the same relative place
-    # (a few steps: only its config is read)
+    # a channel 1.5 times as long and as wide, the cylinder at the same relative place:
+    # only the scene each run would get is under test, so the run is replaced
+    scenes = []
+
+    def fake_run(path, spacing, run_dir, arch, threads, extra):
+        scenes.append(load_scene(path, [f"fluid.spacing={spacing!r}", *extra]))
+        run_dir.mkdir()
+        (run_dir / "run.json").write_text(json.dumps({"drag_coefficient": 2.0}))
+        return 0, 1.0
+
+    monkeypatch.setattr(convergence, "_run_at", fake_run)
     wide = tmp_path / "wide"
-    assert main([*args, "--duration", "0.02", "--domain-scale", "1.5", "--out", str(wide)]) == 0
-    config = (wide / "d_over_4" / "config.toml").read_text()
-    assert "upper = [4.5, 3.0]" in config and "head = [1.125, 1.5]" in config
+    assert main([*args, "--domain-scale", "1.5", "--out", str(wide)]) == 0
+    (scene,) = scenes
+    assert scene.domain.upper == pytest.approx([4.5, 3.0])
+    assert scene.bodies[0].head == pytest.approx([1.125, 1.5])
+    base = load_scene("towed_cylinder").domain.sponge.length
+    assert scene.domain.sponge.length == pytest.approx(1.5 * base)
+    assert scene.fluid.spacing == pytest.approx(0.1 / 4) and scene.run.duration == 0.4
     assert main([*args, "--domain-scale", "-1", "--out", str(tmp_path / "bad")]) == 2
 
 

@@ -102,7 +102,7 @@ def test_vacuum_curvature_gait_is_the_prescribed_wave() -> None:
     g, n, ds = body.gait, body.count, body.spacing
     sim = Simulation(scene)
     ts, angles = [], []
-    while sim.t < 3.5:
+    while sim.t < 3.0:  # one whole cycle from t = 2 s
         sim.step()
         sim.check()
         if sim.steps % 10 == 0 and sim.t > 2.0:  # after the one-cycle ramp and its transient
@@ -447,7 +447,7 @@ def test_kernel_mode_snake_stays_stable_and_apart() -> None:
     assert abs(drift) < 0.05
 
 
-def small_swimmer(gain: float, heading: float, wave: float = 1.0) -> Scene:
+def small_swimmer(gain: float, heading: float, wave: float = 1.0, **overrides) -> Scene:
     """Seven metaballs with the curvature gait (one wavelength on the body) in a
     periodic 1.6 m x 1.2 m box, 4 fluid particles across a metaball (5,113 in all);
     wave = -1 reverses the wave, and the swimmer goes tail first."""
@@ -488,7 +488,7 @@ def small_swimmer(gain: float, heading: float, wave: float = 1.0) -> Scene:
         ],
         "render": {"enabled": False},
     }
-    return scene_from(data)
+    return scene_from(data, **overrides)
 
 
 def test_heading_hold_does_not_see_the_bodys_swing() -> None:
@@ -548,18 +548,51 @@ def final_heading(gain: float, heading: float, wave: float) -> float:
 # +0.24 and +0.20 rad (told +0.6) and -0.18 and -0.02 rad (told -0.6); at nu = 2e-4
 # the +0.6 run ended at +0.01. Without the hold it stays within 0.1 rad of straight
 # (-0.003 and -0.004 measured; six runs at nu = 2e-4 whose fluid started 1e-7 m apart,
-# within 0.076). So the tests ask what survives the chaos: the two commanded sides,
+# within 0.076). So the test asks what survives the chaos: the two commanded sides,
 # which differ in the hold's target alone, part by more than 0.1 rad (0.22 to 0.42
-# measured), and the tail-first swimmer, whose bend turns it the other way, still
-# turns to its commanded side (+0.28 measured; a hold that did not take the swimming
-# direction's sign turned it away, to -0.24 rad).
+# measured). The tail-first swimmer's sign is checked without fluid (below).
 def test_the_heading_hold_turns_the_swimmer_to_the_side_it_is_told() -> None:
     left, right = final_heading(3.0, 0.6, 1.0), final_heading(3.0, -0.6, 1.0)
     assert left - right > 0.1
 
 
-def test_the_heading_hold_turns_a_tail_first_swimmer_to_its_side() -> None:
-    assert final_heading(3.0, 0.6, -1.0) > 0.05
+def hold_bends(drifts: list[float]) -> list[float]:
+    """The small swimmer in vacuum with no gait wave, told to hold a heading 0.6 rad to
+    the left of its axis (+x, head first), set drifting along that axis at each of
+    ``drifts`` m/s: its middle metaball's offset from the head-tail chord, to the
+    chord's left (m), averaged over t = 1 to 3 s (the hold's course speed is a mean
+    over the last gait period; undamped, the bend swings about its rest value with a
+    period of about 2 s). One Simulation, restarted from t = 0 for each drift."""
+    sim = Simulation(small_swimmer(3.0, 0.6, fluid__enabled=False, bodies__0__gait__curvature=0.0))
+    start, bends = sim.get_state(), []
+    for drift in drifts:
+        state = dict(start, b_V=np.tile([drift, 0.0], (len(start["b_V"]), 1)))
+        sim.set_state(state)
+        samples = []
+        while sim.t < 3.0:
+            sim.step()
+            if sim.t > 1.0 and sim.steps % 50 == 0:
+                x = sim.metaballs()["X"]
+                chord = (x[0] - x[-1]) / np.linalg.norm(x[0] - x[-1])
+                off = x[3] - 0.5 * (x[0] + x[-1])
+                samples.append(chord[0] * off[1] - chord[1] * off[0])
+        sim.check()
+        bends.append(float(np.mean(samples)))
+    return bends
+
+
+def test_the_heading_hold_bends_the_other_way_for_a_tail_first_swimmer() -> None:
+    # A body swimming along its bend turns the head the bend's way when it swims head
+    # first, and the other way when it swims tail first (docs/physics.md): so for the
+    # same course the hold bends a swimmer going tail first the other way round. Here,
+    # without fluid, nothing turns and the bend alone is seen: the error -+0.6 rad
+    # asks for -+1/L (the cap), a bow of L / 8 ~ 0.07 m; measured -0.053 and +0.054 m.
+    # In fluid (the 3 s run this replaces, commit c60e1e1), a tail-first swimmer so held
+    # turned to +0.28 rad against its +0.6 told, and to -0.24 rad with a hold that
+    # missed the sign; here that hold bends both drifts the same way.
+    head_first, tail_first = hold_bends([0.05, -0.05])
+    assert head_first < -0.02 and tail_first > 0.02
+    assert tail_first == pytest.approx(-head_first, rel=0.2)
 
 
 def test_an_internal_gait_starts_without_net_momentum() -> None:

@@ -45,41 +45,26 @@ def test_unstable_run_stops_with_status_3(tmp_path) -> None:
     assert (out / "diagnostics.csv").read_text().count("\n") >= 2
 
 
-def test_identical_runs_are_bitwise_identical(tmp_path) -> None:
+def test_runs_are_bitwise_reproducible_and_resume_exactly(tmp_path) -> None:
+    # Two runs in separate processes write the same bytes; a run stopped at 0.3 s and
+    # resumed (here in the test's process) to 0.6 s writes what a straight run did.
+    from snake_taichi.apps.cli import main
+
+    base = ["--no-render", "--set", "run.output_interval=0.02"]
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
         res = cli(
-            "run",
-            str(SCENES / "sea_snake.toml"),
-            "--no-render",
-            "--duration",
-            "0.4",
-            "--out",
-            str(out),
+            "run", str(SCENES / "sea_snake.toml"), *base, "--duration", "0.6", "--out", str(out)
         )
         assert res.returncode == 0, res.stderr
-    for name in ("diagnostics.csv", "thrust.csv", "metaballs.csv"):
-        a, b = (outs[0] / name).read_bytes(), (outs[1] / name).read_bytes()
-        assert a == b and a.count(b"\n") > 10, name
-
-
-def test_resume_matches_straight_run(tmp_path) -> None:
-    straight, split = tmp_path / "straight", tmp_path / "split"
-    base = ["--no-render", "--set", "run.output_interval=0.02"]
-    res = cli(
-        "run", str(SCENES / "sea_snake.toml"), *base, "--duration", "0.6", "--out", str(straight)
-    )
-    assert res.returncode == 0, res.stderr
-    res = cli(
-        "run", str(SCENES / "sea_snake.toml"), *base, "--duration", "0.3", "--out", str(split)
-    )
-    assert res.returncode == 0, res.stderr
-    res = cli("resume", str(split), "--no-render", "--duration", "0.6")
-    assert res.returncode == 0, res.stderr
-    for name in ("diagnostics.csv", "thrust.csv", "metaballs.csv"):
-        a, b = (straight / name).read_text(), (split / name).read_text()
-        assert a == b, name
+    split = tmp_path / "split"
+    assert main(["run", "sea_snake", *base, "--duration", "0.3", "--out", str(split)]) == 0
+    assert main(["resume", str(split), "--no-render", "--duration", "0.6"]) == 0
     assert json.loads((split / "run.json").read_text())["resumed"] is True
+    for name in ("diagnostics.csv", "thrust.csv", "metaballs.csv"):
+        a, b, c = ((d / name).read_bytes() for d in (*outs, split))
+        assert a == b and a.count(b"\n") > 10, name
+        assert c == a, name
 
 
 def test_check_prints_derived_quantities() -> None:
