@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 import taichi as ti
 
-_INTS = (ti.i32,)  # the integer dtype the fields use; every other is packed as f32
+_INTS = (ti.i32,)  # packed as int32; f32 as float32; no other dtype is taken
 
 
 def _spec(field, column: int) -> tuple:
@@ -41,6 +41,8 @@ class FieldBlock:
         for name, field in fields.items():
             if field.shape[0] != self.n or len(field.shape) > 2:
                 raise ValueError(f"{name}: shape {field.shape}, not (n,) or (n, S)")
+            if field.dtype not in (ti.f32, *_INTS):
+                raise ValueError(f"{name}: dtype {field.dtype}, not f32 or i32")
             spec = _spec(field, columns[field.dtype in _INTS])
             columns[spec[3]] += _width(spec)
             specs.append(spec)

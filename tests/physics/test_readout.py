@@ -47,6 +47,8 @@ def test_a_block_refuses_other_shapes() -> None:
     fields = _fields()
     with pytest.raises(ValueError, match="other"):
         FieldBlock({"x": fields["s"], "other": ti.field(ti.f32, 4)})
+    with pytest.raises(ValueError, match="dtype"):  # packed as f32, it would be rounded
+        FieldBlock({"x": ti.field(ti.f64, 5)})
     block = FieldBlock(fields)
     with pytest.raises(ValueError, match="v: shape"):
         block.write({"v": np.zeros((5, 2), np.float32)})
