@@ -56,7 +56,7 @@ class FieldBlock:
         """Every field as its ``to_numpy()`` would give it."""
         floats = np.empty((self.n, self.widths[0]), np.float32)
         ints = np.empty((self.n, self.widths[1]), np.int32)
-        self._pack(floats, ints)
+        self._copy(floats, ints, True)
         out = {}
         for name, spec in zip(self.names, self.specs, strict=True):
             packed = ints if spec[3] else floats
@@ -75,40 +75,30 @@ class FieldBlock:
                 raise ValueError(f"{name}: shape {value.shape}, not {self._shape(spec)}")
             packed = ints if spec[3] else floats
             packed[:, spec[4] : spec[4] + _width(spec)] = value.reshape(self.n, -1)
-        self._unpack(floats, ints)
+        self._copy(floats, ints, False)
 
     @ti.kernel
-    def _pack(
+    def _copy(
         self,
         floats: ti.types.ndarray(dtype=ti.f32, ndim=2),
         ints: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        to_arrays: ti.template(),
     ):
+        """Fields to the arrays (``to_arrays``) or the arrays to the fields."""
         for k in range(self.n):
             for spec in ti.static(self.specs):
                 for s in range(max(spec[1], 1)):  # a runtime loop: less code to compile
                     for d in ti.static(range(max(spec[2], 1))):
                         col = spec[4] + s * max(spec[2], 1) + d
-                        value = self._get(spec[0], k, s, d, spec[1] > 0, spec[2] > 0)
-                        if ti.static(spec[3]):
-                            ints[k, col] = value
+                        sampled, vector = ti.static(spec[1] > 0, spec[2] > 0)
+                        if ti.static(to_arrays and spec[3]):
+                            ints[k, col] = self._get(spec[0], k, s, d, sampled, vector)
+                        elif ti.static(to_arrays):
+                            floats[k, col] = self._get(spec[0], k, s, d, sampled, vector)
+                        elif ti.static(spec[3]):
+                            self._set(spec[0], k, s, d, sampled, vector, ints[k, col])
                         else:
-                            floats[k, col] = value
-
-    @ti.kernel
-    def _unpack(
-        self,
-        floats: ti.types.ndarray(dtype=ti.f32, ndim=2),
-        ints: ti.types.ndarray(dtype=ti.i32, ndim=2),
-    ):
-        for k in range(self.n):
-            for spec in ti.static(self.specs):
-                for s in range(max(spec[1], 1)):  # a runtime loop: less code to compile
-                    for d in ti.static(range(max(spec[2], 1))):
-                        col = spec[4] + s * max(spec[2], 1) + d
-                        if ti.static(spec[3]):
-                            self._set(spec[0], k, s, d, spec[1] > 0, spec[2] > 0, ints[k, col])
-                        else:
-                            self._set(spec[0], k, s, d, spec[1] > 0, spec[2] > 0, floats[k, col])
+                            self._set(spec[0], k, s, d, sampled, vector, floats[k, col])
 
     @ti.func
     def _get(
