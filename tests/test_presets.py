@@ -127,7 +127,7 @@ def test_validate_runs_the_towed_cylinder(tmp_path, capsys, monkeypatch) -> None
     scenes = []
 
     def fake_run(path, spacing, run_dir, arch, threads, extra):
-        scenes.append(load_scene(path, [f"fluid.spacing={spacing!r}", *extra]))
+        scenes.append(convergence.scene_at(path, spacing, extra))
         run_dir.mkdir()
         (run_dir / "run.json").write_text(json.dumps({"drag_coefficient": 2.0}))
         return 0, 1.0

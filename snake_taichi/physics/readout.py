@@ -9,6 +9,7 @@ converted: :meth:`FieldBlock.read` equals each field's ``to_numpy()`` bit for bi
 """
 
 from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 import numpy as np
 import taichi as ti
@@ -16,16 +17,24 @@ import taichi as ti
 _INTS = (ti.i32,)  # packed as int32; f32 as float32; no other dtype is taken
 
 
-def _spec(field, column: int) -> tuple:
-    """(field, samples per row: 0 for a 1-D field, components: 0 for a scalar,
-    whether it is an integer field, its first column)."""
+class _Columns(NamedTuple):
+    """Where one field sits in the packed arrays."""
+
+    field: Any
+    samples: int  # per row, for a field of shape (n, S); 0 for a 1-D field
+    components: int  # of a vector; 0 for a scalar
+    is_int: bool  # in the int32 array, else the float32 one
+    first: int  # its first column there
+
+    @property
+    def width(self) -> int:
+        return max(self.samples, 1) * max(self.components, 1)
+
+
+def _columns(field, first: int) -> _Columns:
     samples = field.shape[1] if len(field.shape) == 2 else 0
     components = field.n if isinstance(field, ti.MatrixField) else 0
-    return (field, samples, components, field.dtype in _INTS, column)
-
-
-def _width(spec: tuple) -> int:
-    return max(spec[1], 1) * max(spec[2], 1)
+    return _Columns(field, samples, components, field.dtype in _INTS, first)
 
 
 @ti.data_oriented
@@ -43,14 +52,17 @@ class FieldBlock:
                 raise ValueError(f"{name}: shape {field.shape}, not (n,) or (n, S)")
             if field.dtype not in (ti.f32, *_INTS):
                 raise ValueError(f"{name}: dtype {field.dtype}, not f32 or i32")
-            spec = _spec(field, columns[field.dtype in _INTS])
-            columns[spec[3]] += _width(spec)
+            spec = _columns(field, columns[field.dtype in _INTS])
+            columns[spec.is_int] += spec.width
             specs.append(spec)
         self.specs = tuple(specs)
         self.widths = (max(columns[False], 1), max(columns[True], 1))
 
-    def _shape(self, spec: tuple) -> tuple[int, ...]:
-        return (self.n,) + ((spec[1],) if spec[1] else ()) + ((spec[2],) if spec[2] else ())
+    def _shape(self, spec: _Columns) -> tuple[int, ...]:
+        inner = ((spec.samples,) if spec.samples else ()) + (
+            (spec.components,) if spec.components else ()
+        )
+        return (self.n, *inner)
 
     def read(self) -> dict[str, np.ndarray]:
         """Every field as its ``to_numpy()`` would give it."""
@@ -59,8 +71,10 @@ class FieldBlock:
         self._copy(floats, ints, True)
         out = {}
         for name, spec in zip(self.names, self.specs, strict=True):
-            packed = ints if spec[3] else floats
-            out[name] = packed[:, spec[4] : spec[4] + _width(spec)].reshape(self._shape(spec))
+            packed = ints if spec.is_int else floats
+            block = packed[:, spec.first : spec.first + spec.width]
+            # a contiguous array of its own, as to_numpy() gives
+            out[name] = np.ascontiguousarray(block).reshape(self._shape(spec))
         return out
 
     def write(self, arrays: Mapping[str, np.ndarray]) -> None:
@@ -73,8 +87,8 @@ class FieldBlock:
             value = np.asarray(arrays[name] if name in arrays else current[name])
             if value.shape != self._shape(spec):
                 raise ValueError(f"{name}: shape {value.shape}, not {self._shape(spec)}")
-            packed = ints if spec[3] else floats
-            packed[:, spec[4] : spec[4] + _width(spec)] = value.reshape(self.n, -1)
+            packed = ints if spec.is_int else floats
+            packed[:, spec.first : spec.first + spec.width] = value.reshape(self.n, -1)
         self._copy(floats, ints, False)
 
     @ti.kernel
@@ -87,18 +101,19 @@ class FieldBlock:
         """Fields to the arrays (``to_arrays``) or the arrays to the fields."""
         for k in range(self.n):
             for spec in ti.static(self.specs):
-                for s in range(max(spec[1], 1)):  # a runtime loop: less code to compile
-                    for d in ti.static(range(max(spec[2], 1))):
-                        col = spec[4] + s * max(spec[2], 1) + d
-                        sampled, vector = ti.static(spec[1] > 0, spec[2] > 0)
-                        if ti.static(to_arrays and spec[3]):
-                            ints[k, col] = self._get(spec[0], k, s, d, sampled, vector)
+                f, comps = ti.static(spec.field, max(spec.components, 1))
+                sampled, vector = ti.static(spec.samples > 0, spec.components > 0)
+                for s in range(max(spec.samples, 1)):  # a runtime loop: less code to compile
+                    for d in ti.static(range(comps)):
+                        col = spec.first + s * comps + d
+                        if ti.static(to_arrays and spec.is_int):
+                            ints[k, col] = self._get(f, k, s, d, sampled, vector)
                         elif ti.static(to_arrays):
-                            floats[k, col] = self._get(spec[0], k, s, d, sampled, vector)
-                        elif ti.static(spec[3]):
-                            self._set(spec[0], k, s, d, sampled, vector, ints[k, col])
+                            floats[k, col] = self._get(f, k, s, d, sampled, vector)
+                        elif ti.static(spec.is_int):
+                            self._set(f, k, s, d, sampled, vector, ints[k, col])
                         else:
-                            self._set(spec[0], k, s, d, sampled, vector, floats[k, col])
+                            self._set(f, k, s, d, sampled, vector, floats[k, col])
 
     @ti.func
     def _get(

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..config import load_scene, resolve_scene
+from ..config.schema import Scene
 from ..data import martin_moyce, read_csv
 from .runner import Runner, RunOptions
 from .validation import front_error
@@ -19,12 +20,18 @@ def _run_at(
 ) -> tuple[int, float]:
     """One validation run of the preset at ``path`` with ``fluid.spacing`` = spacing,
     without frames, into ``run_dir``: its exit status and wall seconds."""
-    scene = load_scene(path, [f"fluid.spacing={spacing!r}", "render.enabled=false", *extra])
+    scene = scene_at(path, spacing, extra)
     run_dir.mkdir()
     t0 = time.perf_counter()
     opts = RunOptions(arch=arch, threads=threads, render=False, source=str(path))
     code = Runner(scene, run_dir, opts).run()
     return code, time.perf_counter() - t0
+
+
+def scene_at(path: Path, spacing: float, extra: list[str]) -> Scene:
+    """The scene a validation run of the preset at ``path`` runs: ``fluid.spacing`` =
+    spacing, no frames, the ``extra`` overrides."""
+    return load_scene(path, [f"fluid.spacing={spacing!r}", "render.enabled=false", *extra])
 
 
 def _duration(duration: float | None) -> list[str]:
