@@ -9,11 +9,11 @@ pressure: 2.4 kPa at the eel's c0 = 15.4 m/s, eight times the tail's dynamic pre
 For the ``eel_2d`` preset held straight, this prints the boundary particles' share of
 rho0 at probe points one and one and a half spacings outside the hull, along the
 body's middle 70%: its mean and its ripple (the standard deviation along the body
-about a smooth cubic trend, which the taper sets),
-for the layout the code builds (``setup/layout.py``: rings in the discs, skin lines in
-the crevices) and for a body-fitted one (lines parallel to the whole outline,
-evenly spaced along the body, the end discs' outer arcs as caps), both at the code's
-boundary spacing. No Taichi: the set-up layer only.
+about a smooth cubic trend, which the taper sets). It does so for the layout the code
+builds (``setup/layout.py``: rings in the discs, skin lines in the crevices) and for a
+body-fitted one (lines parallel to the whole outline, evenly spaced along the body,
+the end discs' outer arcs as caps), both at the code's boundary spacing. No Taichi:
+the set-up layer only.
 
     .venv/bin/python validation/boundary_ripple.py [SPACING ...]   # default 0.02 0.01
 """
@@ -77,13 +77,13 @@ def main(spacings: list[float]) -> None:
         fitted_mass = scene.fluid.rest_density * akinci_volumes(fitted, kernel, h)
         span = centres[-1, 0] - centres[0, 0]
         s = np.linspace(centres[0, 0] + 0.15 * span, centres[-1, 0] - 0.15 * span, 400)
+        rim = centres[0, 1] + np.interp(s, centres[:, 0], radii)
         for name, pts, mass in (
             ("the code's (rings and skin)", layout.x[body], layout.mass[body]),
             ("body-fitted lines", fitted, fitted_mass),
         ):
             cells = []
             for off in (1.0, 1.5):
-                rim = centres[0, 1] + np.interp(s, centres[:, 0], radii)
                 probe = np.stack([s, rim + off * dx], 1)
                 share = body_share(probe, pts, mass, kernel, h) / scene.fluid.rest_density
                 # the spread about a smooth cubic trend: the taper thins the share
