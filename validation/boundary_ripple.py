@@ -27,7 +27,6 @@ import numpy as np
 from snake_taichi.config.derived import derive
 from snake_taichi.config.load import load_scene
 from snake_taichi.setup.boundary import akinci_volumes, ring_offsets
-from snake_taichi.setup.chain import make_chain
 from snake_taichi.setup.kernel_shapes import shape_numpy, sigma
 from snake_taichi.setup.kinds import BODY
 from snake_taichi.setup.layout import BOUNDARY_SPACING, build_layout
@@ -69,7 +68,7 @@ def main(spacings: list[float]) -> None:
         kernel, h = scene.sph.kernel, der.h
         layout = build_layout(scene, der)
         body = layout.kind == BODY
-        chain = make_chain(scene.bodies[0], der.mass)
+        chain = layout.chains[0]  # the chain build_layout made its particles from
         centres, radii = np.asarray(chain.centres), np.asarray(chain.radii)
         if centres[0, 0] > centres[-1, 0]:  # head first along +x: order them tail to head
             centres, radii = centres[::-1], radii[::-1]
