@@ -77,7 +77,13 @@ def periodic_box(n: int = 12, dx: float = 0.1, **overrides) -> Scene:
     return scene_from(data, **overrides)
 
 
-def towed_disc(fluid: bool, amplitude: float = 0.0, frequency: float = 0.0, walls=None):
+def towed_disc(
+    fluid: bool,
+    amplitude: float = 0.0,
+    frequency: float = 0.0,
+    walls=None,
+    body_pressure: str = "mirrored",
+):
     """One metaball disc towed at (0.2, 0) m/s in a periodic 1 x 0.8 m box of fluid."""
     data = {
         "domain": {
@@ -86,7 +92,12 @@ def towed_disc(fluid: bool, amplitude: float = 0.0, frequency: float = 0.0, wall
             "walls": walls or {w: "periodic" for w in ("x_min", "x_max", "y_min", "y_max")},
         },
         "fluid": {"spacing": 0.02, "enabled": fluid},
-        "sph": {"reference_speed": 1.0, "alpha": 0.02, "viscosity": 1e-3},
+        "sph": {
+            "reference_speed": 1.0,
+            "alpha": 0.02,
+            "viscosity": 1e-3,
+            "body_pressure": body_pressure,
+        },
         "bodies": [
             {
                 "count": 1,

@@ -122,6 +122,14 @@ class SPH:
         "extrapolated, 2 v_b minus the fluid's Shepard mean around it (no-slip at the rim, "
         "Adami et al. 2012 eqs. 22-23), or rigid, v_b itself (Akinci et al. 2012)",
     )
+    body_pressure: str = spec(
+        "mirrored",
+        choices=("mirrored", "extrapolated"),
+        doc="the pressure a metaball's boundary particle shows the fluid: mirrored, each "
+        "fluid particle's own max(P_i, 0) (Akinci et al. 2012), or extrapolated from the "
+        "fluid around it as for the walls (Adami et al. 2012 eq. 27, without the rim's "
+        "acceleration term)",
+    )
     neighbour_skin: float = spec(
         0.1, ge=0.0, le=1.0, doc="Verlet list radius (1 + skin) x support; 0 rebuilds every step"
     )

@@ -13,7 +13,8 @@ Sources (see docs/physics.md for the full list and the deviations from the paper
 - wall particles: pressure, density and no-slip velocity extrapolated from the fluid
   (Adami, Hu & Adams 2012, eqs. 22-27);
 - metaball boundary particles: volume-weighted density and pressure force
-  (Akinci et al. 2012, eqs. 5 and 10).
+  (Akinci et al. 2012, eqs. 5 and 10), the pressure mirrored from the fluid particle
+  or extrapolated from the fluid around the boundary particle (Adami 2012, eq. 27).
 """
 
 import taichi as ti
@@ -53,6 +54,8 @@ class FluidModel:
         self.pb = scene.sph.background_pressure  # Pa
         self.no_slip = scene.domain.walls.slip == "no_slip"
         self.body_no_slip = scene.sph.body_velocity == "extrapolated"
+        # the boundary particles' own pressure, extrapolated from the fluid (as the walls')
+        self.body_extrapolated = scene.sph.body_pressure == "extrapolated"
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
@@ -118,17 +121,6 @@ class FluidModel:
             acc[2 + a] += nb["v"][a] * w
 
     @ti.func
-    def _body_task(
-        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
-    ):
-        w = self.kernel.w(r)
-        if ti.static(not fluid_j):
-            w = ti.select(self.ps.kind[j] == FLUID, w, 0.0)
-        acc[0] += w
-        for a in ti.static(range(self.dim)):
-            acc[1 + a] += nb["v"][a] * w
-
-    @ti.func
     def _continuity_visit(self, i, part: ti.template()):
         d = 0.0
         self.grid.for_each_pair_staged(
@@ -174,8 +166,8 @@ class FluidModel:
                 ps.pr[i] = ps.p[i] * irho * irho
             if ps.kind[i] != WALL:
                 ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
-        if ti.static(self.body_no_slip):
-            self._extrapolate_body_velocity()
+        if ti.static(self.body_no_slip or self.body_extrapolated):
+            self._extrapolate_body_state()
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -194,21 +186,37 @@ class FluidModel:
                 ps.vw[i] = vw
 
     @ti.func
-    def _extrapolate_body_velocity(self):
-        """No-slip at a metaball's rim: its boundary particle b shows the viscous terms
-        vw_b = 2 v_b - v~, with v~ the Shepard mean of the fluid's velocity around b
-        (Adami, Hu & Adams 2012, eqs. 22-23, with the wall moving at v_b), so the fluid's
-        velocity runs linearly through v_b at the rim rather than stepping to it."""
+    def _extrapolate_body_state(self):
+        """What a metaball's boundary particle b shows the fluid, from the Shepard sums
+        of the fluid around it. No-slip at its rim (``body_velocity``): the viscous
+        terms see vw_b = 2 v_b - v~, v~ the fluid's mean velocity around b (Adami, Hu &
+        Adams 2012, eqs. 22-23, with the wall moving at v_b), so the fluid's velocity
+        runs linearly through v_b at the rim rather than stepping to it. Extrapolated
+        pressure (``body_pressure``): P_b = (sum_f P_f W + g . sum_f rho_f r_bf W) /
+        sum_f W, the walls' eq. 27 without the rim's own acceleration (exact for a body
+        at rest or towed steadily; docs/physics.md, "Coupling to the fluid"), and rho_b
+        from the inverse equation of state."""
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == BODY:
-                acc = ti.Vector.zero(ti.f32, 1 + self.dim)
-                self.grid.for_each_neighbour(i, self._body_task, acc, ("v",))
-                vw = ps.v[i]
-                if acc[0] > 0.0:
-                    for a in ti.static(range(self.dim)):
-                        vw[a] = 2.0 * ps.v[i][a] - acc[1 + a] / acc[0]
-                ps.vw[i] = vw
+                acc = ti.Vector.zero(ti.f32, 2 + self.dim)
+                self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
+                if ti.static(self.body_no_slip):
+                    vw = ps.v[i]
+                    if acc[1] > 0.0:
+                        for a in ti.static(range(self.dim)):
+                            vw[a] = 2.0 * ps.v[i][a] - acc[2 + a] / acc[1]
+                    ps.vw[i] = vw
+                if ti.static(self.body_extrapolated):
+                    p = self.pb  # no fluid around b: the rest state
+                    if acc[1] > 0.0:
+                        p = acc[0] / acc[1]
+                    if ti.static(self.clamp):
+                        p = ti.max(p, 0.0)
+                    ps.p[i] = p
+                    ps.rho[i] = self.density_of(p)
+                    irho = 1.0 / ps.rho[i]
+                    ps.pr[i] = p * irho * irho
 
     # ------------------------------------------------------------ forces
     @ti.func
@@ -234,11 +242,13 @@ class FluidModel:
         kj = FLUID
         if ti.static(not fluid_j):
             kj = ps.kind[j]
-        body = kj == BODY
-        # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
-        # pushes, never pulls: tension is not mirrored
-        rho_j = ti.select(body, rho_i, nb["rho"])
-        pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), ps.pr[i] + nb["pr"])
+        rho_j, pterm = nb["rho"], ps.pr[i] + nb["pr"]
+        if ti.static(not self.body_extrapolated):
+            # P_b = P_i, rho_b = rho_i mirrored onto a boundary (Akinci 2012); a boundary
+            # pushes, never pulls: tension is not mirrored
+            body = kj == BODY
+            rho_j = ti.select(body, rho_i, rho_j)
+            pterm = ti.select(body, 2.0 * ti.max(p_i, 0.0) / (rho_i * rho_i), pterm)
         # one division for 1/r, 1/(r^2 + eta^2), 1/(rho_i + rho_j) and 1/rho_j: a
         # division is cheaper than gathering a stored 1/rho_j
         rs, s2, rsum = ti.max(r, self.kernel.r_min), r * r + self.eta2, rho_i + rho_j

@@ -1,5 +1,6 @@
 """One term at a time against its formula, written out by hand on a few particles:
-delta-SPH's density diffusion, the Adami wall state and the Akinci boundary force."""
+delta-SPH's density diffusion, the Adami wall state and the Akinci boundary force,
+mirrored or with the boundary's pressure extrapolated from the fluid."""
 
 import dataclasses
 import math
@@ -105,11 +106,11 @@ def test_adami_wall_state() -> None:
     assert checked >= 10  # the first layer and more see fluid
 
 
-def _disc_in_fluid() -> Simulation:
+def _disc_in_fluid(body_pressure: str = "mirrored") -> Simulation:
     data = {
         "domain": {"lower": [0.0, 0.0], "upper": [1.0, 1.0]},
         "fluid": {"spacing": 0.05},
-        "sph": {"reference_speed": 1.0, "alpha": 0.0},
+        "sph": {"reference_speed": 1.0, "alpha": 0.0, "body_pressure": body_pressure},
         "bodies": [
             {
                 "count": 1,
@@ -125,19 +126,26 @@ def _disc_in_fluid() -> Simulation:
     return Simulation(scene_from(data))
 
 
+def _shaken_disc(body_pressure: str) -> Simulation:
+    """The disc in fluid with the fluid's positions jittered: a non-uniform pressure."""
+    sim = _disc_in_fluid(body_pressure)
+    rng = np.random.default_rng(9)
+    fluid = sim.kinds() == FLUID
+    pid = sim.ps.pid.to_numpy()
+    x = sim.positions()
+    x[fluid] += rng.uniform(-0.1, 0.1, size=(fluid.sum(), 2)) * 0.05
+    sim.ps.x.from_numpy(x[pid].astype(np.float32))
+    sim._refresh(0.0)
+    return sim
+
+
 def test_akinci_boundary_force() -> None:
     """A boundary particle b pushes fluid particle i with a_i = -m_b (2 p_i / rho_i^2)
     grad_i W_ib, its pressure and density mirrored from i (Akinci et al. 2012, eq. 10,
     with m_b = rho0 V_b), and takes the reaction f_b = -sum_i m_i a_i (no viscosity)."""
-    sim = _disc_in_fluid()
-    rng = np.random.default_rng(9)
+    sim = _shaken_disc("mirrored")
     kind = sim.kinds()
     fluid, body = kind == FLUID, kind == BODY
-    pid = sim.ps.pid.to_numpy()
-    x = sim.positions()
-    x[fluid] += rng.uniform(-0.1, 0.1, size=(fluid.sum(), 2)) * 0.05  # non-uniform pressure
-    sim.ps.x.from_numpy(x[pid].astype(np.float32))
-    sim._refresh(0.0)
     x, p, rho, m = sim.positions().astype(float), sim.pressures(), sim.densities(), sim.masses()
     fb = _by_pid(sim, "fb")
     near = 0
@@ -154,3 +162,41 @@ def test_akinci_boundary_force() -> None:
         assert np.allclose(fb[b], want, rtol=1e-3, atol=1e-4 * scale)
         near += bool(close.any())
     assert near >= 20 and np.abs(fb[body]).max() > 0.0
+
+
+def test_extrapolated_boundary_pressure_and_force() -> None:
+    """With ``body_pressure = "extrapolated"`` a boundary particle b carries the walls'
+    pressure, p_b = sum_f p_f W_bf / sum_f W_bf (Adami et al. 2012, eq. 27, no gravity,
+    the disc at rest), rho_b from the inverse Tait equation, and pushes fluid particle i
+    with a_i = -m_b (p_i / rho_i^2 + p_b / rho_b^2) grad_i W_ib, the reaction
+    f_b = -sum_i m_i a_i."""
+    sim = _shaken_disc("extrapolated")
+    kind = sim.kinds()
+    fluid, body = kind == FLUID, kind == BODY
+    x, p, rho, m = sim.positions().astype(float), sim.pressures(), sim.densities(), sim.masses()
+    der = sim.der
+    fb = _by_pid(sim, "fb")
+    near, spread = 0, []
+    for b in np.flatnonzero(body):
+        rib = x[fluid] - x[b]
+        r = np.linalg.norm(rib, axis=1)
+        wf = cubic_w(r, der.h)
+        if wf.sum() == 0.0:
+            continue
+        want_p = np.sum(p[fluid] * wf) / wf.sum()
+        assert math.isclose(p[b], want_p, rel_tol=1e-4, abs_tol=1e-5 * der.p0)
+        want_rho = der.rho0 * ((p[b] - sim.scene.sph.background_pressure) / der.p0 + 1.0) ** (
+            1.0 / der.gamma
+        )
+        assert math.isclose(rho[b], want_rho, rel_tol=1e-5)
+        want = np.zeros(2)
+        for k in np.flatnonzero(r < 2.0 * der.h):
+            i = np.flatnonzero(fluid)[k]
+            pterm = p[i] / rho[i] ** 2 + p[b] / rho[b] ** 2
+            want += m[i] * m[b] * pterm * cubic_grad(rib[k], der.h)
+        scale = np.abs(fb[body]).max()
+        assert np.allclose(fb[b], want, rtol=1e-3, atol=1e-4 * scale)
+        near += 1
+        spread.append(p[b])
+    # the rim's pressures differ (the jittered fluid): the test sees the extrapolation
+    assert near >= 20 and np.ptp(spread) > 1e-3 * der.p0 and np.abs(fb[body]).max() > 0.0

@@ -32,11 +32,13 @@ def test_towed_disc_follows_its_prescribed_motion() -> None:
     assert np.abs(mb["Ff"][0]).max() > 0.0  # the fluid pushes back; the disc ignores it
 
 
-def test_towing_momentum_balances_the_fluids() -> None:
+@pytest.mark.parametrize("body_pressure", ["mirrored", "extrapolated"])
+def test_towing_momentum_balances_the_fluids(body_pressure: str) -> None:
     """In a periodic box the fluid's momentum grows by exactly the impulse the towed
     disc gives it: dP/dt = -F_fluid-on-body, integrated as the kicks do (each force
-    evaluation weighs (dt_before + dt_after) / 2), to f32 round-off."""
-    sim = Simulation(towed_disc(fluid=True))
+    evaluation weighs (dt_before + dt_after) / 2), to f32 round-off, whichever pressure
+    the boundary shows the fluid."""
+    sim = Simulation(towed_disc(fluid=True, body_pressure=body_pressure))
     gained, impulse, scale = towing_impulse(sim, 150)
     assert np.abs(impulse).max() > 10 * 1e-4 * scale  # the disc does push the fluid
     assert np.allclose(gained, impulse, atol=1e-4 * scale)
