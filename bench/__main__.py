@@ -8,6 +8,7 @@ before each clock read, and reports the median of several blocks of steps.
 
     python -m bench                 # the full table (minutes to tens of minutes)
     python -m bench --quick         # a tiny size, seconds (what CI runs)
+    python -m bench --main-job      # make run's main job, timed whole (bench/main_job.py)
 """
 
 import argparse
@@ -23,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench import main_job
 from snake_taichi.config import ConfigError
 from snake_taichi.physics import backend
 
@@ -551,7 +553,15 @@ def main(argv: list[str] | None = None) -> int:
         "when present; not with --quick unless given)",
     )
     p.add_argument("--no-probe", action="store_true", help="leave the probe's rows out")
+    p.add_argument(
+        "--main-job", action="store_true", help="time make run's main job whole, and only it"
+    )
+    p.add_argument(
+        "--main-set", action="append", default=[], metavar="KEY=VALUE", help="--set for it"
+    )
     args = p.parse_args(argv)
+    if args.main_job:
+        return record_main_job(Path(args.out), args.main_set)
     probe = Path(args.probe) if args.probe else (None if args.quick else PROBE)
     if args.no_probe or (probe is not None and not probe.exists()):
         probe = None
@@ -612,6 +622,21 @@ def main(argv: list[str] | None = None) -> int:
     (out / "bench.md").write_text(table)
     plot(rows, out / "scaling.png")
     print(table)
+    return 0
+
+
+def record_main_job(out: Path, sets: list[str]) -> int:
+    """``--main-job``: the main job's row, between two reference workloads, into
+    ``main_job.json`` and ``main_job.md``."""
+    before = reference_ms()
+    row = main_job.run_main_job(out, sets)
+    host = machine(before, reference_ms())
+    (out / "main_job.json").write_text(json.dumps({"row": row, "machine": host}, indent=1))
+    line = main_job.markdown(row)
+    ref = host["reference_ms"]
+    line += f"reference workload {ref[0]:.1f} / {ref[1]:.1f} ms, {host['cpu']}\n"
+    (out / "main_job.md").write_text(line)
+    print(line, end="")
     return 0
 
 

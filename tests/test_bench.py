@@ -80,3 +80,28 @@ def test_probe_result_line_is_parsed_and_set_beside_the_dam_break() -> None:
     rows = [{"case": "dam_break", "n_fluid": 100128, "threads": 2, "particle_steps_per_s": 2.72e6}]
     table = probe_markdown(probes, rows)
     assert "| sortc | 100000 | 2 | 5.44 | 0.50 |" in table
+
+
+def test_main_job_runs_what_make_run_runs_and_splits_its_wall_time(tmp_path) -> None:
+    """The main job's command is ``make run``'s (the Makefile's SCENE), and its record
+    splits the child's wall time into set-up, first step, stepping and the rest."""
+    from bench import main_job
+
+    scene = main_job.make_run_scene()
+    assert scene == ROOT / "scenes" / "sea_snake_hd.toml" and scene.exists()
+    cmd = main_job.command(tmp_path / "run", ["run.duration=1.0"])
+    assert cmd[1:5] == ["-m", "snake_taichi", "run", str(scene)]
+    assert cmd[5:] == ["--out", str(tmp_path / "run"), "--set", "run.duration=1.0"]
+    run_dir = tmp_path / "run"
+    (run_dir / "frames").mkdir(parents=True)
+    for k in range(4):
+        (run_dir / "frames" / f"frame_{k:05d}.png").write_bytes(b"")
+    run = {"scene": "sea_snake_hd", "sim_time": 1.0, "steps": 100, "n_fluid": 9000, "c0": 6.0}
+    run |= {"threads": 0, "wall_s": 5.0, "particle_steps_per_s": 1.8e5}
+    run |= {"setup_s": 3.0, "compile_s": 1.0}
+    (run_dir / "run.json").write_text(json.dumps(run))
+    row = main_job.record(run_dir, 11.0, ["run.duration=1.0"])
+    assert row["frames"] == 4 and row["rest_s"] == pytest.approx(2.0)
+    assert row["rest_ms_per_frame"] == pytest.approx(500.0)
+    line = main_job.markdown(row)
+    assert "11.0 s of wall time" in line and "every core" in line and "over 4 frames" in line
