@@ -181,6 +181,14 @@ def _check_body_keys(scene: Scene, body: Body, key: str, source: str) -> None:
             f"{key}.skin",
             'got true with coupling = "kernel"; allowed: false, or true with coupling = "boundary"',
         )
+    if scene.sph.body_pressure == "extrapolated" and body.coupling != "boundary":
+        # the extrapolated pressure sits on boundary particles; kernel mode has none
+        _fail(
+            source,
+            "sph.body_pressure",
+            f'got "extrapolated" with {key}.coupling = "kernel"; allowed: "mirrored", or '
+            '"extrapolated" with coupling = "boundary"',
+        )
 
 
 def _check_motion(scene: Scene, body: Body, key: str, source: str) -> None:

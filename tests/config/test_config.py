@@ -109,6 +109,14 @@ def test_skin_needs_boundary_coupling(capsys, tmp_path) -> None:
     assert_one_line(err, "bodies.0.skin", 'coupling = "boundary"')
 
 
+def test_extrapolated_body_pressure_needs_boundary_coupling(capsys, tmp_path) -> None:
+    # the extrapolated pressure sits on boundary particles; kernel-mode metaballs have none
+    args = ["run", str(SEA_SNAKE), "--no-render", "--set", "bodies.0.coupling=kernel"]
+    code, err = run_cli(capsys, tmp_path, [*args, "--set", "sph.body_pressure=extrapolated"])
+    assert code == 2
+    assert_one_line(err, "sph.body_pressure", "bodies.0.coupling", 'coupling = "boundary"')
+
+
 @pytest.mark.parametrize(
     "sets, key, allowed",
     [
