@@ -177,13 +177,21 @@ class FluidModel:
                     p = acc[0] / acc[1]
                     for a in ti.static(range(self.dim)):
                         vw[a] = -acc[2 + a] / acc[1]  # 2 v_wall - v_fluid, v_wall = 0
-                if ti.static(self.clamp):
-                    p = ti.max(p, 0.0)
-                ps.p[i] = p
-                ps.rho[i] = self.density_of(p)
-                irho = 1.0 / ps.rho[i]
-                ps.pr[i] = p * irho * irho
+                self._store_pressure(i, p)
                 ps.vw[i] = vw
+
+    @ti.func
+    def _store_pressure(self, i, p_extrapolated):
+        """A wall's or boundary particle's extrapolated pressure (clamped if the scene
+        asks), its density by the inverse Tait equation, and p / rho^2."""
+        ps = self.ps
+        p = p_extrapolated
+        if ti.static(self.clamp):
+            p = ti.max(p, 0.0)
+        ps.p[i] = p
+        ps.rho[i] = self.density_of(p)
+        irho = 1.0 / ps.rho[i]
+        ps.pr[i] = p * irho * irho
 
     @ti.func
     def _extrapolate_body_state(self):
@@ -211,12 +219,7 @@ class FluidModel:
                     p = self.pb  # no fluid around b: the rest state
                     if acc[1] > 0.0:
                         p = acc[0] / acc[1]
-                    if ti.static(self.clamp):
-                        p = ti.max(p, 0.0)
-                    ps.p[i] = p
-                    ps.rho[i] = self.density_of(p)
-                    irho = 1.0 / ps.rho[i]
-                    ps.pr[i] = p * irho * irho
+                    self._store_pressure(i, p)
 
     # ------------------------------------------------------------ forces
     @ti.func
