@@ -115,7 +115,8 @@ class FluidModel:
         w = self.kernel.w(r)
         if ti.static(not fluid_j):
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
-        acc[0] += nb["p"] * w + nb["rho"] * self.g_vec().dot(rij) * w
+        if ti.static("p" in nb):  # gathered unless only the velocity is wanted
+            acc[0] += nb["p"] * w + nb["rho"] * self.g_vec().dot(rij) * w
         acc[1] += w
         for a in ti.static(range(self.dim)):
             acc[2 + a] += nb["v"][a] * w
@@ -208,7 +209,9 @@ class FluidModel:
         for i in range(ps.n):
             if ps.kind[i] == BODY:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
-                self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
+                # the mirrored pressure needs only the fluid's velocity here
+                fields = ti.static(WALL_FIELDS if self.body_extrapolated else ("v",))
+                self.grid.for_each_neighbour(i, self._wall_task, acc, fields)
                 if ti.static(self.body_no_slip):
                     vw = ps.v[i]
                     if acc[1] > 0.0:
