@@ -284,11 +284,12 @@ class Simulation:
     def metaballs(self, parts: bool = False) -> dict[str, np.ndarray]:
         """Metaball state: centres X, velocities V, fluid force Ff, the fluid's torque
         tau about each centre, actuation Fa, angle phi, omega, mass M, radius R (in 3D
-        phi is the orientation quaternion (w, x, y, z), omega and tau vectors). With
+        phi is the orientation quaternion (w, x, y, z), omega and tau vectors), and the
+        heading hold's turning curvature hold_kappa at each joint now (1/m). With
         ``parts`` also Ff_p and tau_p, their pressure parts (Ff - Ff_p is the viscous
         part), recomputed now: a kernel that the frames and most callers need not
         compile."""
-        vectors, scalars = ["X", "V", "Ff", "Fa"], ["phi", "omega", "tau", "M", "R"]
+        vectors, scalars = ["X", "V", "Ff", "Fa"], ["phi", "omega", "tau", "M", "R", "hold_kappa"]
         if parts:
             vectors.append("Ff_p")
             scalars.append("tau_p")

@@ -28,7 +28,11 @@ Summary definitions (written to run.json):
   length from head rim to tail rim;
 - ``swimming_number``: Sw = omega A L / nu with omega = 2 pi f and A = A_pp / 2
   (Gazzola, Argentina & Mahadevan 2014, Nature Phys. 10, 758: Re ~ Sw^(4/3) in the
-  laminar regime).
+  laminar regime);
+- ``heading_hold_saturation``: the fraction of the window's rows at which the heading
+  hold's turning curvature (thrust.csv's ``hold_curvature``, kappa_h = clamp(g e,
+  -1/L, 1/L), docs/physics.md) sits at its cap 1/L, so the hold no longer steers in
+  proportion to its error; none without a hold.
 
 A towed body's summary (``towing_summary``) instead: over the last third of the run,
 ``drag_coefficient`` C_D = <-F . e_U> / (rho0 U^2 D / 2) (and its pressure and
@@ -52,7 +56,7 @@ from ..setup.chain import Chain
 
 THRUST_COLUMNS = (
     *("t", "fx", "fy", "com_x", "com_y", "com_vx", "com_vy", "power"),
-    *("fx_pressure", "fy_pressure", "fx_viscous", "fy_viscous", "mz"),
+    *("fx_pressure", "fy_pressure", "fx_viscous", "fy_viscous", "mz", "hold_curvature"),
 )
 SUMMARY_KEYS = (  # what the summary holds (module docstring)
     "mean_force_x",
@@ -69,6 +73,7 @@ SUMMARY_KEYS = (  # what the summary holds (module docstring)
     "reynolds",
     "reynolds_effective",
     "swimming_number",
+    "heading_hold_saturation",
 )
 BALL_COLUMNS = ("t", "ball", "x", "y", "vx", "vy", "fluid_fx", "fluid_fy", "act_fx", "act_fy")
 # 3D: the z components after the 2D columns, and mz the moment about z
@@ -102,7 +107,8 @@ def thrust_row(
     """One thrust.csv row for the chain ``sl`` (THRUST_COLUMNS): t, the fluid force,
     COM, COM velocity, actuation power, the force's pressure and viscous parts (the
     viscous part holds the artificial viscosity too) and the fluid's yaw moment
-    about the centre of mass, mz = sum (X_k - X_c) x Ff_k + tau_k. A ``prescribed``
+    about the centre of mass, mz = sum (X_k - X_c) x Ff_k + tau_k, and the heading
+    hold's turning curvature at the chain's first joint (0 without a hold). A ``prescribed``
     midline has no actuation force: its power is the rate of work it does on the
     fluid, -sum (Ff_k . V_k + tau_k . omega_k) (as Bodies._power)."""
     m = mb["M"][sl]
@@ -117,7 +123,9 @@ def thrust_row(
     tau_z = mb["tau"][sl] if mb["tau"].ndim == 1 else mb["tau"][sl][:, 2]
     mz = float(np.sum(arm[:, 0] * ff[:, 1] - arm[:, 1] * ff[:, 0]) + np.sum(tau_z))
     fv = f - fp
-    row = [t, f[0], f[1], com[0], com[1], vcom[0], vcom[1], power, *fp[:2], *fv[:2], mz]
+    joints = mb.get("hold_kappa", np.zeros(0))[sl]  # the hold bends every joint alike
+    hold = float(joints[1]) if len(joints) > 2 else 0.0
+    row = [t, f[0], f[1], com[0], com[1], vcom[0], vcom[1], power, *fp[:2], *fv[:2], mz, hold]
     if len(f) == 3:
         row += [f[2], com[2], vcom[2], fp[2], fv[2]]
     return row
@@ -212,6 +220,10 @@ def summary(
     if f > 0 and g.phase_lag != 0:
         out["wave_speed"] = f * chain.body.spacing * 2 * math.pi / g.phase_lag
         out["slip_ratio"] = u / out["wave_speed"]
+    if g.mode == "curvature" and g.heading_gain > 0 and "hold_curvature" in thrust:
+        cap = 1.0 / length  # the hold's cap (setup/metaballs.py: turn_cap), float32 there
+        at_cap = np.abs(thrust["hold_curvature"][win]) >= cap * (1.0 - 1e-4)
+        out["heading_hold_saturation"] = float(np.mean(at_cap))
     body_mass = chain.mass * len(chain.radii)
     out["cost_of_transport"] = out["mean_power"] / (body_mass * abs(u)) if u != 0 else None
     return out

@@ -562,9 +562,12 @@ def hold_bends(drifts: list[float]) -> list[float]:
     ``drifts`` m/s: its middle metaball's offset from the head-tail chord, to the
     chord's left (m), averaged over t = 1 to 3 s (the hold's course speed is a mean
     over the last gait period; undamped, the bend swings about its rest value with a
-    period of about 2 s). One Simulation, restarted from t = 0 for each drift."""
+    period of about 2 s), and the hold's turning curvature that the readout gives at
+    each joint at t = 3 s, over its cap 1/L. One Simulation, restarted from t = 0 for
+    each drift."""
     sim = Simulation(small_swimmer(3.0, 0.6, fluid__enabled=False, bodies__0__gait__curvature=0.0))
-    start, bends = sim.get_state(), []
+    start, bends, holds = sim.get_state(), [], []
+    cap = 1.0 / sim.layout.chains[0].length
     for drift in drifts:
         state = dict(start, b_V=np.tile([drift, 0.0], (len(start["b_V"]), 1)))
         sim.set_state(state)
@@ -578,7 +581,8 @@ def hold_bends(drifts: list[float]) -> list[float]:
                 samples.append(chord[0] * off[1] - chord[1] * off[0])
         sim.check()
         bends.append(float(np.mean(samples)))
-    return bends
+        holds.append(sim.metaballs()["hold_kappa"][1:-1] / cap)  # the interior joints
+    return bends, holds
 
 
 def test_the_heading_hold_bends_the_other_way_for_a_tail_first_swimmer() -> None:
@@ -590,9 +594,12 @@ def test_the_heading_hold_bends_the_other_way_for_a_tail_first_swimmer() -> None
     # In fluid (the 3 s run this replaces, commit c60e1e1), a tail-first swimmer so held
     # turned to +0.28 rad against its +0.6 told, and to -0.24 rad with a hold that
     # missed the sign; here that hold bends both drifts the same way.
-    head_first, tail_first = hold_bends([0.05, -0.05])
+    (head_first, tail_first), (held, held_tail_first) = hold_bends([0.05, -0.05])
     assert head_first < -0.02 and tail_first > 0.02
     assert tail_first == pytest.approx(-head_first, rel=0.2)
+    # the readout: every joint at the cap, which thrust.csv's hold_curvature and
+    # run.json's heading_hold_saturation report
+    assert held == pytest.approx(-1.0, abs=1e-6) and held_tail_first == pytest.approx(1.0, abs=1e-6)
 
 
 def test_an_internal_gait_starts_without_net_momentum() -> None:

@@ -91,8 +91,8 @@ def test_swim_summary_keys(tmp_path) -> None:
         == 0
     )
     run = json.loads((out / "run.json").read_text())
-    for key in SUMMARY_KEYS:
-        assert run[key] is not None, key
+    for key in SUMMARY_KEYS:  # the paper's force gait has no heading hold to saturate
+        assert (run[key] is None) == (key == "heading_hold_saturation"), key
     # the summary's definitions (run/swim.py), from its own numbers: f = 1 Hz
     length = body_length(load_scene(SCENES / "sea_snake.toml").bodies[0])
     u, amp = run["mean_speed"], run["tail_amplitude"]
@@ -104,7 +104,7 @@ def test_swim_summary_keys(tmp_path) -> None:
     assert run["swimming_number"] == pytest.approx(omega_a_l / 1e-4, rel=1e-6)
     header = (out / "thrust.csv").read_text().splitlines()[0]
     assert header == ",".join(THRUST_COLUMNS)
-    assert header.endswith("fx_pressure,fy_pressure,fx_viscous,fy_viscous,mz")
+    assert header.endswith("fx_pressure,fy_pressure,fx_viscous,fy_viscous,mz,hold_curvature")
     thrust = read_csv(out / "thrust.csv")
     parts = thrust["fx_pressure"] + thrust["fx_viscous"]
     assert np.allclose(parts, thrust["fx"], rtol=1e-5, atol=1e-6 * np.abs(thrust["fx"]).max())

@@ -131,3 +131,26 @@ def test_the_tail_beat_is_measured_across_each_cycles_axis() -> None:
     com = np.stack([thrust["com_x"], thrust["com_y"]], axis=1)
     fixed = (tail[win] - com[win])[:, 1]
     assert fixed.max() - fixed.min() > 2 * amp + 0.1  # the 0.4 m arm swung 0.3 rad
+
+
+def test_the_hold_saturation_is_the_share_of_the_window_at_the_cap() -> None:
+    # sea_snake_hd holds its heading (curvature gait, gain 4/m per rad). Its hold's
+    # curvature is at the cap 1/L, either sign, for the window's rows with |t - t_s| <
+    # 1 cycle, t_s a cycle after the settling: 2 cycles of the window's 5 (401 of
+    # 1001 rows, both ends in). The paper's force gait has no hold and no saturation.
+    scene = preset("sea_snake_hd")
+    der = derive(scene)
+    chain = make_chain(scene.bodies[0], der.mass)
+    f = scene.bodies[0].gait.frequency
+    thrust, tail, head = _trajectory(0.2, 0.05, f, cycles=5, settle=2.0)
+    t, cap = thrust["t"], 1.0 / chain.length
+    t_s = 3.0 / f
+    near = np.abs(t - t_s) <= 1.0 / f
+    thrust["hold_curvature"] = np.where(near, cap * np.sign(t - t_s + 1e-9), 0.9 * cap)
+    s = summary(thrust, tail, chain, der, 2.0, head)
+    assert s["heading_hold_saturation"] == pytest.approx(401 / 1001, abs=1e-12)
+    thrust["hold_curvature"] = 0.99 * thrust["hold_curvature"]  # under the cap: none
+    assert summary(thrust, tail, chain, der, 2.0, head)["heading_hold_saturation"] == 0.0
+    paper = preset("sea_snake")
+    s = summary(thrust, tail, make_chain(paper.bodies[0], der.mass), derive(paper), 2.0, head)
+    assert s["heading_hold_saturation"] is None

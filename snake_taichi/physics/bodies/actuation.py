@@ -88,7 +88,9 @@ class Actuation:
                 turn = ti.atan2(h.dot(left), h.dot(course))
             turn -= 2.0 * math.pi * ti.round(turn / (2.0 * math.pi))
             e = self._swim_sign(j) * turn + ti.atan2(d, 1.0)
-            kap += ti.math.clamp(self.heading_gain[j] * e, -self.turn_cap[j], self.turn_cap[j])
+            hold = ti.math.clamp(self.heading_gain[j] * e, -self.turn_cap[j], self.turn_cap[j])
+            self.hold_kappa[j] = hold  # read out, to tell a saturated hold
+            kap += hold
         return kap * self.rest[j]
 
     @ti.func

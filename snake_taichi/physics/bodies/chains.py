@@ -100,6 +100,7 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         self.hold_z = ti.field(ti.f32, (n, HOLD_SAMPLES))
         self.course_rise, self.pitch0 = f32s(), f32s()
         self.hold_next, self.hold_slot = f32s(), i32s()
+        self.hold_kappa = f32s()  # the hold's turning curvature kappa_h at joint k now, 1/m
         # --- constants
         self.M, self.I, self.R = f32s(), f32s(), f32s()  # kg, kg m^2, m
         self.phase = f32s()  # gait phase theta_i, rad
