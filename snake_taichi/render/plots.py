@@ -23,53 +23,101 @@ def _figure(scene: Scene, rows: int):
 
 
 def cycle_means(t: np.ndarray, y: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray]:
-    """Mean of y over each whole gait cycle; returns cycle mid-times and means."""
-    if f <= 0 or len(t) < 2:
+    """Mean of y over each whole gait cycle from t[0]; returns cycle mid-times and
+    means. A cycle holds its rows from its start to before the next one's; the row
+    that closes the last whole cycle belongs to it, and a partial cycle after it is
+    left out."""
+    x = (t - t[0]) * f if f > 0 and len(t) > 1 else np.zeros(0)
+    cycles = int(np.floor(x[-1] + 1e-9)) if len(x) else 0
+    if cycles < 1:
         return np.zeros(0), np.zeros(0)
-    k = np.floor((t - t[0]) * f + 1e-9).astype(int)
-    full = k < k.max() if (t[-1] - t[0]) * f % 1 > 1e-6 else k <= k.max()
-    ids = np.unique(k[full])
-    mids = t[0] + (ids + 0.5) / f
-    return mids, np.asarray([y[k == i].mean() for i in ids])
+    k = np.minimum(np.floor(x + 1e-9).astype(int), cycles - 1)
+    keep = x <= cycles + 1e-9
+    ids = np.arange(cycles)
+    return t[0] + (ids + 0.5) / f, np.asarray([y[keep & (k == i)].mean() for i in ids])
+
+
+BINS_WITHOUT_GAIT = 20  # a towed body's force is averaged over 20 equal spans of the run
+
+
+def force_parts(
+    th: dict[str, np.ndarray], d: np.ndarray, f: float
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The fluid force along the unit direction ``d`` and its pressure and viscous
+    parts (thrust.csv's fx_pressure... columns, when it has them), each as (mid-times,
+    means) per gait cycle, or over BINS_WITHOUT_GAIT equal spans without a gait. A
+    self-propelled swimmer's net mean is ~0: the parts show the pressure thrust and
+    the viscous drag that cancel in it."""
+    t = th["t"]
+    along = {"net": sum(th[f"f{a}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))}
+    if "fx_pressure" in th:
+        for part in ("pressure", "viscous"):
+            along[part] = sum(th[f"f{a}_{part}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))
+    if f > 0:
+        return {k: cycle_means(t, y, f) for k, y in along.items()}
+    return {k: span_means(t, y, BINS_WITHOUT_GAIT) for k, y in along.items()}
+
+
+def span_means(t: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean of y over each of n equal spans of the record; mid-times and means."""
+    if len(t) < 2:
+        return np.zeros(0), np.zeros(0)
+    edges = np.linspace(t[0], t[-1], n + 1)
+    k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, n - 1)
+    ids = np.unique(k)
+    return 0.5 * (edges[ids] + edges[ids + 1]), np.asarray([y[k == i].mean() for i in ids])
 
 
 def plot_thrust(run_dir: Path, scene: Scene) -> None:
-    """thrust.png: fluid force along x (raw and per cycle), COM motion, tail motion."""
+    """thrust.png: the fluid force along the body's direction (raw, then per cycle
+    with its pressure and viscous parts), the COM's motion and the tail's."""
     th = read_csv(run_dir / "thrust.csv")
     balls = read_csv(run_dir / "metaballs.csv")
     body = scene.bodies[0]
-    f = body.gait.frequency
-    t = th["t"]
-    fig, ax = _figure(scene, 3)
-    ax[0].plot(t, th["fx"], lw=0.6, color="0.6", label="fluid force $F_x$ (raw)")
-    mids, means = cycle_means(t, th["fx"], f)
-    ax[0].plot(mids, means, "o-", color="C3", label="mean per cycle")
-    ax[0].axhline(0, color="k", lw=0.5)
-    ax[0].set_ylabel("force on body [N]")
-    ax[0].legend(loc="upper right")
-    ax[0].set_title(f"{scene.scene.name}: thrust")
     d = np.asarray(body.direction) / np.linalg.norm(body.direction)
+    fig, ax = _figure(scene, 4)
+    ax[0].set_title(f"{scene.scene.name}: thrust")
+    _force_panels(ax[0], ax[1], th, d, body.gait.frequency)
+    _motion_panels(ax[2], ax[3], th, balls, d, body.count - 1)
+    _save(fig, ax, run_dir / "thrust.png")
+
+
+def _force_panels(raw_ax, mean_ax, th: dict, d: np.ndarray, f: float) -> None:
+    """The raw force along d, and below it the per-cycle means of it and its parts
+    (the raw force's swings would flatten them on one scale)."""
+    raw = sum(th[f"f{a}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))
+    raw_ax.plot(th["t"], raw, lw=0.6, color="0.6", label="fluid force along the body (raw)")
+    raw_ax.axhline(0, color="k", lw=0.5)
+    raw_ax.set_ylabel("force on body [N]")
+    raw_ax.legend(loc="upper right")
+    styles = {"net": ("o-", "C3"), "pressure": ("s--", "C0"), "viscous": ("^--", "C2")}
+    for part, (mids, means) in force_parts(th, d, f).items():
+        marker, color = styles[part]
+        mean_ax.plot(mids, means, marker, color=color, ms=4, label=part)
+    mean_ax.axhline(0, color="k", lw=0.5)
+    mean_ax.set_xlim(raw_ax.get_xlim())
+    mean_ax.set_ylabel(f"mean {'per cycle' if f > 0 else 'per 1/20 of the run'} [N]")
+    mean_ax.legend(loc="upper right", ncol=3)
+
+
+def _motion_panels(com_ax, tail_ax, th: dict, balls: dict, d: np.ndarray, tail_id: int) -> None:
+    """The COM's displacement and speed along d, and the tail's excursion across it."""
+    t = th["t"]
     along = th["com_x"] * d[0] + th["com_y"] * d[1]
-    ax[1].plot(t, along - (along[0] if len(along) else 0), color="C0", label="COM displacement")
-    ax[1].set_ylabel("displacement [m]")
-    ax2 = ax[1].twinx()
-    ax2.plot(t, th["com_vx"] * d[0] + th["com_vy"] * d[1], color="C1", lw=0.8, label="COM speed")
-    ax2.set_ylabel("speed [m/s]", color="C1")
-    ax[1].legend(loc="upper left")
-    tail = balls["ball"] == body.count - 1
+    com_ax.plot(t, along - (along[0] if len(along) else 0), color="C0", label="COM displacement")
+    com_ax.set_ylabel("displacement [m]")
+    speed_ax = com_ax.twinx()
+    speed_ax.plot(t, th["com_vx"] * d[0] + th["com_vy"] * d[1], color="C1", lw=0.8)
+    speed_ax.set_ylabel("speed [m/s]", color="C1")
+    com_ax.legend(loc="upper left")
+    tail = balls["ball"] == tail_id
     normal = np.array([-d[1], d[0]])
     tt = balls["t"][tail]
     n = min(len(tt), len(t))
-    rel = (
-        np.stack(
-            [balls["x"][tail][:n] - th["com_x"][:n], balls["y"][tail][:n] - th["com_y"][:n]], axis=1
-        )
-        @ normal
-    )
-    ax[2].plot(tt[:n], rel, color="C2")
-    ax[2].set_ylabel("tail transverse [m]")
-    ax[2].set_xlabel("t [s]")
-    _save(fig, ax, run_dir / "thrust.png")
+    rel = np.stack([balls[a][tail][:n] - th[f"com_{a}"][:n] for a in "xy"], axis=1) @ normal
+    tail_ax.plot(tt[:n], rel, color="C2")
+    tail_ax.set_ylabel("tail transverse [m]")
+    tail_ax.set_xlabel("t [s]")
 
 
 def plot_diagnostics(run_dir: Path, scene: Scene) -> None:
