@@ -31,12 +31,13 @@ def force_mode() -> dict:
 def curvature_mode() -> dict:
     """sea_snake_hd: curvature and frequency reach the joints' rest angles."""
     s = LiveSession(load_scene("sea_snake_hd"))
+    f0 = s.scene.bodies[0].gait.frequency  # the ramp keeps the starting frequency's length
     for key, value in (("heading_gain", 0.0), ("curvature", 7.0), ("frequency", 1.25)):
         assert s.set_gait(key, value) is None, key
     s.frame()
     sim, b, g = s.sim, s.sim.bodies, s.scene.bodies[0].gait
     t, w, n = sim.t, 2 * math.pi * 1.25, s.scene.bodies[0].count
-    ramp_t = g.ramp_cycles / 1.0  # the ramp keeps the starting frequency's length
+    ramp_t = g.ramp_cycles / f0
     ramp = 0.5 * (1 - math.cos(math.pi * t / ramp_t)) if t < ramp_t else 1.0
     i = np.arange(n)
     envelope = g.head_amplitude + (1 - g.head_amplitude) * i / (n - 1)

@@ -81,9 +81,13 @@ def test_check_prints_derived_quantities() -> None:
     ):
         assert word in res.stdout
     assert "Starting on arch" not in res.stdout  # check allocates nothing, starts no backend
-    # the HD snake's c0 = 6 m/s is under 10 times the fluid speed its gait will raise
+    # the HD snake's c0 is derived from its gait: 10 times the fluid speed it will raise
     line = next(x for x in res.stdout.splitlines() if x.startswith("body 0 speed"))
-    assert "m/s commanded" in line and "raise sph.sound_speed" in line
+    assert "m/s commanded" in line and line.endswith("Ma = 0.1") and "raise" not in line
+    # the same snake at the c0 = 6 m/s it had before its retune (issue 24, item 6)
+    res = cli("check", str(SCENES / "sea_snake_hd.toml"), "--set", "sph.sound_speed=6.0")
+    line = next(x for x in res.stdout.splitlines() if x.startswith("body 0 speed"))
+    assert "Ma = 0.13" in line and "raise sph.sound_speed to at least 7.7" in line
 
 
 def test_c0_follows_the_gait_when_no_reference_speed_is_given() -> None:
