@@ -350,13 +350,20 @@ def machine(before: float, after: float) -> dict[str, Any]:
 
 def swimming_checkpoint(n: int, quick: bool) -> Path:
     """The HD snake's checkpoint after SWIM_S seconds at about ``n`` fluid particles,
-    made once (by the command line, in renders/bench-checkpoints) and kept."""
+    made once (by the command line, in renders/bench-checkpoints) and kept. Its folder
+    is named by a hash of the resolved scene, so that a retuned preset swims anew
+    instead of restarting from the old one's state."""
+    import hashlib
+
+    from snake_taichi.config import dump_scene
+
     seconds = SWIM_S[quick]
-    folder = CHECKPOINTS / f"sea_snake_hd-n{n}-t{seconds:g}"
+    scene = scene_for(SWIMMING, n)
+    digest = hashlib.sha1(dump_scene(scene).encode()).hexdigest()[:10]
+    folder = CHECKPOINTS / f"sea_snake_hd-n{n}-t{seconds:g}-{digest}"
     path = folder / "checkpoint.npz"
     if path.exists():
         return path
-    scene = scene_for(SWIMMING, n)
     print(f"bench: swimming {seconds:g} s of sea_snake_hd at N={n} for the checkpoint", flush=True)
     if folder.exists():
         import shutil
