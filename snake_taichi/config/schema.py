@@ -127,8 +127,8 @@ class SPH:
         choices=("mirrored", "extrapolated"),
         doc="the pressure a metaball's boundary particle shows the fluid: mirrored, each "
         "fluid particle's own max(P_i, 0) (Akinci et al. 2012), or extrapolated from the "
-        "fluid around it as for the walls (Adami et al. 2012 eq. 27, without the rim's "
-        "acceleration term)",
+        "fluid around it as for the walls (Adami et al. 2012 eq. 27, with the rim's "
+        "acceleration over the step)",
     )
     neighbour_skin: float = spec(
         0.1, ge=0.0, le=1.0, doc="Verlet list radius (1 + skin) x support; 0 rebuilds every step"

@@ -56,6 +56,9 @@ class FluidModel:
         self.body_no_slip = scene.sph.body_velocity == "extrapolated"
         # the boundary particles' own pressure, extrapolated from the fluid (as the walls')
         self.body_extrapolated = scene.sph.body_pressure == "extrapolated"
+        # with it, each boundary particle's velocity at the last force stage, by pid:
+        # its change over the step is the rim's acceleration, which eq. 27 takes
+        self.rim_v = ti.Vector.field(der.dim, ti.f32, ps.n if self.body_extrapolated else 1)
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
@@ -117,6 +120,9 @@ class FluidModel:
             w = ti.select(ps.kind[j] == FLUID, w, 0.0)
         if ti.static("p" in nb):  # gathered unless only the velocity is wanted
             acc[0] += nb["p"] * w + nb["rho"] * self.g_vec().dot(rij) * w
+            if ti.static(acc.n > 2 + self.dim):  # a boundary particle's: sum rho_f r_bf W
+                for a in ti.static(range(self.dim)):
+                    acc[2 + self.dim + a] += nb["rho"] * rij[a] * w
         acc[1] += w
         for a in ti.static(range(self.dim)):
             acc[2 + a] += nb["v"][a] * w
@@ -168,7 +174,7 @@ class FluidModel:
             if ps.kind[i] != WALL:
                 ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
         if ti.static(self.body_no_slip or self.body_extrapolated):
-            self._extrapolate_body_state()
+            self._extrapolate_body_state(dt)
         for i in range(ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
@@ -195,20 +201,23 @@ class FluidModel:
         ps.pr[i] = p * irho * irho
 
     @ti.func
-    def _extrapolate_body_state(self):
+    def _extrapolate_body_state(self, dt):
         """What a metaball's boundary particle b shows the fluid, from the Shepard sums
         of the fluid around it. No-slip at its rim (``body_velocity``): the viscous
         terms see vw_b = 2 v_b - v~, v~ the fluid's mean velocity around b (Adami, Hu &
         Adams 2012, eqs. 22-23, with the wall moving at v_b), so the fluid's velocity
         runs linearly through v_b at the rim rather than stepping to it. Extrapolated
-        pressure (``body_pressure``): P_b = (sum_f P_f W + g . sum_f rho_f r_bf W) /
-        sum_f W, the walls' eq. 27 without the rim's own acceleration (exact for a body
-        at rest or towed steadily; docs/physics.md, "Coupling to the fluid"), and rho_b
-        from the inverse equation of state."""
+        pressure (``body_pressure``): P_b = (sum_f P_f W + (g - a_b) . sum_f rho_f r_bf W)
+        / sum_f W, the walls' eq. 27 with the rim's acceleration a_b, the change of v_b
+        over the step (none at dt = 0; docs/physics.md, "Coupling to the fluid"), and
+        rho_b from the inverse equation of state."""
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == BODY:
-                acc = ti.Vector.zero(ti.f32, 2 + self.dim)
+                # the extrapolated pressure also sums rho_f r_bf W, for the rim's acceleration
+                acc = ti.Vector.zero(
+                    ti.f32, ti.static(2 + (2 if self.body_extrapolated else 1) * self.dim)
+                )
                 # the mirrored pressure needs only the fluid's velocity here
                 fields = ti.static(WALL_FIELDS if self.body_extrapolated else ("v",))
                 self.grid.for_each_neighbour(i, self._wall_task, acc, fields)
@@ -219,9 +228,15 @@ class FluidModel:
                             vw[a] = 2.0 * ps.v[i][a] - acc[2 + a] / acc[1]
                     ps.vw[i] = vw
                 if ti.static(self.body_extrapolated):
+                    pid = ps.pid[i]
+                    a_b = ti.Vector.zero(ti.f32, self.dim)
+                    if dt > 0.0:
+                        a_b = (ps.v[i] - self.rim_v[pid]) / dt
+                    self.rim_v[pid] = ps.v[i]
                     p = self.pb  # no fluid around b: the rest state
                     if acc[1] > 0.0:
-                        p = acc[0] / acc[1]
+                        r_w = ti.Vector([acc[2 + self.dim + a] for a in ti.static(range(self.dim))])
+                        p = (acc[0] - a_b.dot(r_w)) / acc[1]
                     self._store_pressure(i, p)
 
     # ------------------------------------------------------------ forces

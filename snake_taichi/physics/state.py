@@ -17,6 +17,10 @@ from .diagnostics import stats_from
 from .readout import FieldBlock
 
 PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
+# FluidModel fields in the particle block where the scene uses them (one element
+# otherwise): the boundary particles' last velocities, by pid, for the extrapolated
+# body pressure; states saved before it, or by a scene without it, lack it
+FLUID_FIELDS = ("rim_v",)
 # key -> Bodies field ("hbar": the heading hold's mean heading, so that states
 # saved before the field's rename still load)
 BODY_FIELDS = {
@@ -61,6 +65,9 @@ def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
     same_cells = "grid_shape" not in data or tuple(data["grid_shape"]) == sim.grid.shape
     restore_lists = "grid_x_ref" in data and same_cells
     arrays = {k: data[f"ps_{k}"] for k in PARTICLE_FIELDS}
+    for k in FLUID_FIELDS:  # in use in this scene, and saved by one that used it too
+        if k in particles.names and f"ps_{k}" in data and len(data[f"ps_{k}"]) == sim.ps.n:
+            arrays[k] = data[f"ps_{k}"]
     if restore_lists:
         arrays["x_ref"] = data["grid_x_ref"]
     particles.write(arrays)
@@ -86,6 +93,7 @@ def blocks(sim: Any) -> tuple[FieldBlock, FieldBlock | None]:
     made = getattr(sim, "_state_blocks", None)
     if made is None:
         fields = {k: getattr(sim.ps, k) for k in PARTICLE_FIELDS} | {"x_ref": sim.grid.x_ref}
+        fields |= {k: f for k in FLUID_FIELDS if (f := getattr(sim.fluid, k)).shape[0] == sim.ps.n}
         bodies = None
         if sim.bodies.active:
             bodies = FieldBlock({k: getattr(sim.bodies, f) for k, f in BODY_FIELDS.items()})

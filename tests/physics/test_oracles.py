@@ -200,3 +200,32 @@ def test_extrapolated_boundary_pressure_and_force() -> None:
         spread.append(p[b])
     # the rim's pressures differ (the jittered fluid): the test sees the extrapolation
     assert near >= 20 and np.ptp(spread) > 1e-3 * der.p0 and np.abs(fb[body]).max() > 0.0
+
+
+def test_extrapolated_boundary_pressure_sees_the_rims_acceleration() -> None:
+    """Eq. 27 of Adami et al. (2012) for a wall that accelerates: p_b = (sum_f p_f W_bf
+    + (g - a_b) . sum_f rho_f r_bf W_bf) / sum_f W_bf, r_bf = x_b - x_f, with a_b the
+    change of b's velocity over the step, from the velocity the last force stage saw
+    (``FluidModel.rim_v``, by original id), which the stage then updates. Here the
+    disc is at rest and its last velocities are set as if it had accelerated at a_b:
+    rho0 |a_b| h ~ 2 kPa, against a spread of ~15 Pa over the rim."""
+    sim = _shaken_disc("extrapolated")
+    der, dt, a_b = sim.der, 1e-3, np.array([30.0, -20.0])
+    kind = sim.kinds()
+    fluid, body = kind == FLUID, kind == BODY
+    v = _by_pid(sim, "v")
+    sim.fluid.rim_v.from_numpy((v - np.where(body[:, None], a_b * dt, 0.0)).astype(np.float32))
+    sim._forces_kernel(0.0, dt)
+    x, p, rho = sim.positions().astype(float), sim.pressures(), sim.densities()
+    near = 0
+    for b in np.flatnonzero(body):
+        r_bf = x[b] - x[fluid]
+        wf = cubic_w(np.linalg.norm(r_bf, axis=1), der.h)
+        if wf.sum() == 0.0:
+            continue
+        rim = -a_b @ np.sum(rho[fluid][:, None] * r_bf * wf[:, None], axis=0)
+        want = (np.sum(p[fluid] * wf) + rim) / wf.sum()
+        assert math.isclose(p[b], want, rel_tol=1e-4, abs_tol=1e-5 * der.p0)
+        near += abs(rim / wf.sum()) > 100.0  # Pa: the rim's term is seen
+    assert near >= 20
+    assert np.array_equal(sim.fluid.rim_v.to_numpy(), v.astype(np.float32))  # updated

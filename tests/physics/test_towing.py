@@ -238,3 +238,25 @@ def test_a_prescribed_midlines_power_is_the_work_it_does_on_the_fluid() -> None:
     held = dict(zip(THRUST_COLUMNS, thrust_row(0.0, mb, slice(0, 2), True), strict=True))
     # Ff . V = -1 - 1 + 0 - 6 = -8, tau . omega = 1 - 3 = -2
     assert held["power"] == pytest.approx(0.5 - 2.0 + 8.0 + 2.0)
+
+
+def test_a_saved_state_carries_the_rims_last_velocity() -> None:
+    # The extrapolated body pressure takes a boundary particle's acceleration from its
+    # velocity at the last force stage (FluidModel.rim_v), which the state saves: a
+    # disc towed with a heave, restored mid-way, steps on bit for bit; restored without
+    # those velocities (they stay those of a later step) its first step's rim
+    # pressures differ.
+    sim = Simulation(towed_disc(True, 0.02, 2.0, body_pressure="extrapolated"))
+    for _ in range(20):
+        sim.step()
+    saved = sim.get_state()
+    assert "ps_rim_v" in saved
+    for _ in range(5):
+        sim.step()
+    want = sim.get_state()["ps_p"]
+    for state in (saved, {k: a for k, a in saved.items() if k != "ps_rim_v"}):
+        sim.set_state(state)
+        for _ in range(5):
+            sim.step()
+        got = sim.get_state()["ps_p"]
+        assert np.array_equal(got, want) == (state is saved)
