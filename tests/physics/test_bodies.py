@@ -96,6 +96,7 @@ def test_vacuum_curvature_gait_is_the_prescribed_wave() -> None:
         bodies__0__gait__curvature=3.0,
         bodies__0__gait__head_amplitude=0.5,
         bodies__0__gait__heading_gain=0.0,  # the wave alone, no steering
+        bodies__0__gait__frequency=1.0,  # the window below is the cycle after the ramp
         render__enabled=False,
     )
     body = scene.bodies[0]
@@ -502,6 +503,7 @@ def test_heading_hold_does_not_see_the_bodys_swing() -> None:
         "sea_snake_hd",
         fluid__enabled=False,
         bodies__0__gait__heading_gain=1e-6,
+        bodies__0__gait__frequency=1.0,  # the window below is after the ramp and a period
         render__enabled=False,
     )
     sim = Simulation(scene)
