@@ -106,11 +106,9 @@ def commanded_speed(body: Body) -> float:
     Towed: |U| + A 2 pi f. Force gait: the largest metaball amplitude times omega (the
     lateral speed of the wave it drives). Curvature gait: a joint-curvature wave
     kappa sin(omega t - k s) with k = phase_lag / spacing bends the midline by about
-    kappa / k^2, and never by more than a body of length L bent uniformly at kappa:
-    its sagitta (1 - cos(kappa L / 2)) / kappa, kappa L^2 / 8 for a small bend and at
-    most 2 / kappa (a closed circle), which bounds a standing wave (k = 0); at speed
-    omega times that. The fluid beside the body runs up to FLUID_OVER_BODY times
-    faster (``fluid_speed``).
+    kappa / k^2 (kappa L^2 / 8 for a standing wave, a uniformly bent body's sagitta),
+    at speed omega times that. The fluid beside the body runs up to FLUID_OVER_BODY
+    times faster (``fluid_speed``).
     """
     if body.motion == "towed":
         u = float(np.linalg.norm(body.tow_velocity))
@@ -122,9 +120,5 @@ def commanded_speed(body: Body) -> float:
         return g.amplitude * env * omega
     length = body.spacing * max(body.count - 1, 1)
     k = abs(g.phase_lag) / body.spacing
-    kappa = g.curvature * env
-    if kappa == 0:
-        return 0.0
-    sagitta = (1 - math.cos(min(kappa * length / 2, math.pi))) / kappa
-    bend = sagitta if k == 0 else min(kappa / (k * k), sagitta)
-    return bend * omega
+    reach = length * length / 8 if k == 0 else min(1 / (k * k), length * length / 8)
+    return g.curvature * env * reach * omega

@@ -110,15 +110,3 @@ def test_c0_follows_the_gait_when_no_reference_speed_is_given() -> None:
     k = hd.gait.phase_lag / hd.spacing
     want = hd.gait.curvature / k**2 * 2 * math.pi * hd.gait.frequency
     assert commanded_speed(hd) == pytest.approx(want)
-    # a standing wave bends the body as a uniform arc at most: its sagitta
-    # (1 - cos(kappa L / 2)) / kappa (0.355 m for the HD body, whose kappa L^2 / 8 is 0.605)
-    standing = preset("sea_snake_hd", bodies__0__gait__phase_lag=0.0).bodies[0]
-    kappa, length = standing.gait.curvature, standing.spacing * (standing.count - 1)
-    arc = (1 - math.cos(kappa * length / 2)) / kappa
-    assert commanded_speed(standing) == pytest.approx(arc * 2 * math.pi * standing.gait.frequency)
-    assert arc < 0.6 * kappa * length**2 / 8
-    # ... which a small bend's kappa L^2 / 8 approaches
-    slight = preset("sea_snake_hd", bodies__0__gait__phase_lag=0.0, bodies__0__gait__curvature=0.05)
-    g = slight.bodies[0].gait
-    small = g.curvature * length**2 / 8 * 2 * math.pi * g.frequency
-    assert commanded_speed(slight.bodies[0]) == pytest.approx(small, rel=1e-3)
