@@ -49,13 +49,18 @@ def force_parts(
     self-propelled swimmer's net mean is ~0: the parts show the pressure thrust and
     the viscous drag that cancel in it."""
     t = th["t"]
-    along = {"net": sum(th[f"f{a}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))}
+    along = {"net": along_body(th, d)}
     if "fx_pressure" in th:
         for part in ("pressure", "viscous"):
-            along[part] = sum(th[f"f{a}_{part}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))
+            along[part] = along_body(th, d, f"_{part}")
     if f > 0:
         return {k: cycle_means(t, y, f) for k, y in along.items()}
     return {k: span_means(t, y, BINS_WITHOUT_GAIT) for k, y in along.items()}
+
+
+def along_body(th: dict[str, np.ndarray], d: np.ndarray, part: str = "") -> np.ndarray:
+    """thrust.csv's force (``part`` "" for the whole, "_pressure" or "_viscous") along d."""
+    return sum(th[f"f{a}{part}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))
 
 
 def span_means(t: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -85,8 +90,9 @@ def plot_thrust(run_dir: Path, scene: Scene) -> None:
 def _force_panels(raw_ax, mean_ax, th: dict, d: np.ndarray, f: float) -> None:
     """The raw force along d, and below it the per-cycle means of it and its parts
     (the raw force's swings would flatten them on one scale)."""
-    raw = sum(th[f"f{a}"] * d[i] for i, a in enumerate("xyz"[: len(d)]))
-    raw_ax.plot(th["t"], raw, lw=0.6, color="0.6", label="fluid force along the body (raw)")
+    raw_ax.plot(
+        th["t"], along_body(th, d), lw=0.6, color="0.6", label="fluid force along the body (raw)"
+    )
     raw_ax.axhline(0, color="k", lw=0.5)
     raw_ax.set_ylabel("force on body [N]")
     raw_ax.legend(loc="upper right")
@@ -97,7 +103,7 @@ def _force_panels(raw_ax, mean_ax, th: dict, d: np.ndarray, f: float) -> None:
     mean_ax.axhline(0, color="k", lw=0.5)
     mean_ax.set_xlim(raw_ax.get_xlim())
     mean_ax.set_ylabel(f"mean {'per cycle' if f > 0 else 'per 1/20 of the run'} [N]")
-    mean_ax.legend(loc="upper right", ncol=3)
+    mean_ax.legend(loc="best", ncol=3, fontsize="small", framealpha=0.6)
 
 
 def _motion_panels(com_ax, tail_ax, th: dict, balls: dict, d: np.ndarray, tail_id: int) -> None:
