@@ -5,7 +5,7 @@ Runs, each into a fresh folder under ``renders/validation-<time>/``:
   surge front Z = x/a against T = t sqrt(2g/a), n^2 = 2), by ``snake-taichi
   validate``;
 - the hydrostatic tank's pressure profile after 1 s against rho0 g (H - y);
-- the cylinder towed at Re = 20 at D/dx = 10, its drag coefficient against Dennis &
+- the cylinder towed at Re = 20 at D/dx = 10 and 20, its drag coefficient against Dennis &
   Chang (1970), C_D = 2.05, and the sphere at D/dx = 6 against the standard drag curve;
 - the prescribed eel at L/dx = 50 and 100, its slip ratio against Carling, Williams &
   Bowtell (1998), 0.77.
@@ -60,9 +60,9 @@ def validate(out: Path, case: str, resolutions: str) -> dict:
     return json.loads((out / f"{case}.json").read_text())
 
 
-def towed(out: Path, case: str, resolution: int) -> list[str]:
+def towed(out: Path, case: str, resolutions: str) -> list[str]:
     """The towed cylinder or sphere at Re = 20 against its reference C_D."""
-    data = validate(out, case, str(resolution))
+    data = validate(out, case, resolutions)
     rows = []
     for r in data["results"]:
         cd = r["drag_coefficient"]
@@ -92,8 +92,8 @@ def main(argv: list[str]) -> int:
     resolutions = argv[0] if argv else "10,20,40"
     root = new_run_dir("validation", None)
     rows = dam_break(root / "dam_break", resolutions) + hydrostatic(root / "hydrostatic")
-    rows += towed(root / "towed_cylinder", "towed_cylinder", 10)
-    rows += towed(root / "towed_sphere", "towed_sphere", 6)
+    rows += towed(root / "towed_cylinder", "towed_cylinder", "10,20")
+    rows += towed(root / "towed_sphere", "towed_sphere", "6")
     rows += eel(root / "eel_2d", "50,100")
     table = "\n".join(["| case | result | wall time |", "|---|---|---|", *rows])
     (root / "table.md").write_text(table + "\n")
