@@ -102,6 +102,26 @@ def _check_fluid(scene: Scene, source: str) -> None:
                 )
     if scene.fluid.enabled and not scene.fluid.fill_domain and not scene.fluid.blocks:
         _fail(source, "fluid.blocks", "got none with fill_domain = false; allowed: one or more")
+    if scene.sph.transport_velocity:
+        _check_transport(scene, source)
+
+
+def _check_transport(scene: Scene, source: str) -> None:
+    """The transport velocity drives particles towards where the kernel sum is low: at
+    a free surface or a face without particles it would crowd them there."""
+    key, what = "sph.transport_velocity", "got true with"
+    if scene.sph.density != "summation":
+        _fail(source, key, f'{what} sph.density = {show(scene.sph.density)}; allowed: "summation"')
+    if not scene.fluid.fill_domain:
+        _fail(source, key, f"{what} fluid.fill_domain = false; allowed: a domain filled with fluid")
+    walls = scene.domain.walls
+    for name in WALL_NAMES[: 2 * scene.dim]:
+        if getattr(walls, name) == "reflect":
+            _fail(
+                source,
+                key,
+                f'{what} domain.walls.{name} = "reflect"; allowed: "periodic" or "particles" faces',
+            )
 
 
 def _check_render(scene: Scene, source: str) -> None:

@@ -133,6 +133,13 @@ class SPH:
     neighbour_skin: float = spec(
         0.1, ge=0.0, le=1.0, doc="Verlet list radius (1 + skin) x support; 0 rebuilds every step"
     )
+    transport_velocity: bool = spec(
+        False,
+        doc="advect the fluid with the transport velocity of Adami, Hu & Adams (2013): a "
+        "background pressure rho0 c0^2 in the particles' drift alone keeps them evenly "
+        "spaced under shear; needs a closed flow (every face periodic or particles, the "
+        "domain filled, summation density)",
+    )
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ Sources (see docs/physics.md for the full list and the deviations from the paper
 - laminar viscosity (Morris, Fox & Zhu 1997, eq. 8);
 - wall particles: pressure, density and no-slip velocity extrapolated from the fluid
   (Adami, Hu & Adams 2012, eqs. 22-27);
+- the transport velocity (Adami, Hu & Adams 2013; physics/transport.py);
 - metaball boundary particles: volume-weighted density and pressure force
   (Akinci et al. 2012, eqs. 5 and 10), the pressure mirrored from the fluid particle
   or extrapolated from the fluid around the boundary particle (Adami 2012, eq. 27).
@@ -24,6 +25,7 @@ from ..config.schema import Scene
 from .kernels import Kernel
 from .neighbours import HEAVY_LANES, LIGHT_LANES, Grid
 from .particles import BODY, FLUID, WALL, Particles
+from .transport import TransportVelocity
 
 ETA2 = 0.01  # eta^2 / h^2 regularising 1/r^2 (Monaghan 1992; Morris 1997)
 # the neighbour fields each pass reads (Grid.source names)
@@ -59,6 +61,9 @@ class FluidModel:
         # with it, each boundary particle's velocity at the last force stage, by pid:
         # its change over the step is the rim's acceleration, which eq. 27 takes
         self.rim_v = ti.Vector.field(der.dim, ti.f32, ps.n if self.body_extrapolated else 1)
+        # the transport velocity's acceleration of each fluid particle, by pid
+        self.transport = TransportVelocity(scene, der, ps, grid, kernel)
+        self.transport_a = self.transport.a
         self.gravity = tuple(float(g) for g in scene.sph.gravity)
         self.hydro = der.rho0 / (der.c0 * der.c0)  # d rho / d p at rest, s^2/m^2
         self.bodies = None  # kernel-coupled metaballs: adds kernel_density(i), kernel_accel(i)
@@ -376,6 +381,8 @@ class FluidModel:
                 f = ti.Vector.zero(ti.f32, self.dim)
                 self.grid.for_each_neighbour(b, self._reaction_task, f, ())
                 ps.fb[b] = f
+        if ti.static(self.transport.enabled):
+            self.transport.accelerate()
 
     @ti.func
     def pressure_reactions(self, out: ti.template()):

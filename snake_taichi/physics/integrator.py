@@ -1,7 +1,9 @@
 """Velocity Verlet (paper, section 2.3) as its steps, and the domain's walls.
 
     1. half kick   v += a dt/2
-    2. drift       x += v dt          then reflecting / periodic faces
+    2. drift       x += v dt          then reflecting / periodic faces (with the
+                                       transport velocity, x += (v + a_b dt/2) dt:
+                                       Adami, Hu & Adams 2013, physics/transport.py)
     3. forces      a(x, v)            (done by the fluid and body models; with the
                                        continuity equation rho drifts like x first:
                                        rho += dt drho(x, v), see fluid.update_density)
@@ -30,8 +32,11 @@ from .particles import FLUID, Particles
 class Integrator:
     """Kick and drift kernels for the fluid particles."""
 
-    def __init__(self, scene: Scene, ps: Particles, domain: Domain) -> None:
+    def __init__(self, scene: Scene, ps: Particles, domain: Domain, transport_a) -> None:
+        """``transport_a``: the fluid's transport acceleration by pid (FluidModel), which
+        the drift adds when the scene asks for the transport velocity."""
         self.ps, self.dim, self.domain = ps, scene.dim, domain
+        self.transport, self.transport_a = scene.sph.transport_velocity, transport_a
         dom = scene.domain
         self.sponge = dom.sponge.length > 0
         self.sponge_half, self.sponge_rate = 0.5 * dom.sponge.length, 1.0 / dom.sponge.time
@@ -63,7 +68,10 @@ class Integrator:
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
                 v = ps.v[i] + ps.a[i] * (0.5 * dt)
-                x = ps.x[i] + v * dt
+                u = v  # the velocity the particle drifts with
+                if ti.static(self.transport):  # Adami et al. 2013: u~ = u + dt/2 a_b
+                    u = v + self.transport_a[ps.pid[i]] * (0.5 * dt)
+                x = ps.x[i] + u * dt
                 x, v = self.domain.reflect(self.domain.wrap(x), v, 0.0)
                 ps.x[i] = x
                 ps.v[i] = v

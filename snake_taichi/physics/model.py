@@ -88,7 +88,7 @@ class Simulation:
             self.fluid.attach_kernel_bodies(self.bodies)
         # the body particles' pressure forces, on request (``metaballs``)
         self._fbp = ti.Vector.field(self.dim, ti.f32, self.ps.n if self.bodies.active else 1)
-        self.integrator = Integrator(scene, self.ps, self.domain)
+        self.integrator = Integrator(scene, self.ps, self.domain, self.fluid.transport_a)
         self.health = Health(self.der, self.ps, self.fluid, self.bodies, self.domain)
         self._vorticity = Vorticity(self.ps, self.grid, self.kernel, self.fluid)
         self._sampler = Sampler(self.ps, self.kernel, self.domain)

@@ -19,8 +19,9 @@ from .readout import FieldBlock
 PARTICLE_FIELDS = ("x", "v", "rho", "pid", "kind", "mass", "a", "drho", "p", "vw", "fb", "where")
 # FluidModel fields in the particle block where the scene uses them (one element
 # otherwise): the boundary particles' last velocities, by pid, for the extrapolated
-# body pressure; states saved before it, or by a scene without it, lack it
-FLUID_FIELDS = ("rim_v",)
+# body pressure, and the fluid's transport acceleration, by pid, for the transport
+# velocity; states saved before them, or by a scene without them, lack them
+FLUID_FIELDS = ("rim_v", "transport_a")
 # key -> Bodies field ("hbar": the heading hold's mean heading, so that states
 # saved before the field's rename still load)
 BODY_FIELDS = {

@@ -118,6 +118,24 @@ def test_extrapolated_body_pressure_needs_boundary_coupling(capsys, tmp_path) ->
 
 
 @pytest.mark.parametrize(
+    "preset, sets, allowed",
+    [
+        # the transport velocity drives particles to where the kernel sum falls off
+        ("sea_snake", ["sph.density=continuity"], '"summation"'),
+        ("sea_snake", ["domain.walls.x_min=reflect"], '"periodic" or "particles"'),
+        ("dam_break", ["sph.density=summation"], "a domain filled with fluid"),
+    ],
+)
+def test_transport_velocity_needs_a_closed_flow(capsys, tmp_path, preset, sets, allowed) -> None:
+    args = ["run", str(SCENES / f"{preset}.toml"), "--no-render"]
+    for item in ["sph.transport_velocity=true", *sets]:
+        args += ["--set", item]
+    code, err = run_cli(capsys, tmp_path, args)
+    assert code == 2
+    assert_one_line(err, "sph.transport_velocity", allowed)
+
+
+@pytest.mark.parametrize(
     "sets, key, allowed",
     [
         # the curvature gait's muscles are the bending springs
