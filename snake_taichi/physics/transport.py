@@ -40,7 +40,7 @@ class TransportVelocity:
             rho_j = ti.select(body, rho_i, rho_j)
             mj = self.ps.mass[j]
         coef = 1.0 / (rho_i * rho_i) + 1.0 / (rho_j * rho_j)
-        mgw = mj * self.kernel.dw(r) / ti.max(r, self.kernel.r_min) * rij
+        mgw = mj * self.kernel.grad(rij, r)
         for d in ti.static(range(self.dim)):
             acc[d] -= self.pb * coef * mgw[d]
             if ti.static(not fluid_j):
