@@ -108,7 +108,8 @@ def _check_fluid(scene: Scene, source: str) -> None:
 
 def _check_transport(scene: Scene, source: str) -> None:
     """The transport velocity drives particles towards where the kernel sum is low: at
-    a free surface or a face without particles it would crowd them there."""
+    a free surface, a face without particles or a metaball, whose boundary particles do
+    not complete the sum, it would crowd them there."""
     key, what = "sph.transport_velocity", "got true with"
     if scene.sph.density != "summation":
         _fail(source, key, f'{what} sph.density = {show(scene.sph.density)}; allowed: "summation"')
@@ -122,6 +123,13 @@ def _check_transport(scene: Scene, source: str) -> None:
                 key,
                 f'{what} domain.walls.{name} = "reflect"; allowed: "periodic" or "particles" faces',
             )
+    if scene.bodies:
+        _fail(
+            source,
+            key,
+            f"{what} bodies; allowed: a scene without metaballs (beside a body the transport "
+            "velocity is not right yet: docs/physics.md, section 2)",
+        )
 
 
 def _check_render(scene: Scene, source: str) -> None:

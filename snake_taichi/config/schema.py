@@ -138,7 +138,7 @@ class SPH:
         doc="advect the fluid with the transport velocity of Adami, Hu & Adams (2013): a "
         "background pressure rho0 c0^2 in the particles' drift alone keeps them evenly "
         "spaced under shear; needs a closed flow (every face periodic or particles, the "
-        "domain filled, summation density)",
+        "domain filled, summation density) and no metaballs",
     )
 
 

@@ -7,6 +7,12 @@ term, which is theirs for equal masses). It pushes particles from where the kern
 sum is high to where it is low, so they stay evenly spaced under shear; the momentum
 equation never sees it. Their eq. 14's extra stress rho u (u~ - u), of the order of
 the velocity times this shift, is left out (docs/physics.md, section 2).
+
+A scene with metaballs may not ask for it: their boundary particles do not complete
+the kernel sum as the walls' layers do, and a_b's normal part beside them, p_b times
+that deficit, drove the eel's fluid into the body (14 m/s in 0.5 s); dropped within
+the kernel's reach (commit a9bfd02), it crowded particles at the reach and passed Ma
+0.4 at L/dx = 100.
 """
 
 import taichi as ti
@@ -15,7 +21,7 @@ from ..config.derived import Derived
 from ..config.schema import Scene
 from .kernels import Kernel
 from .neighbours import Grid
-from .particles import BODY, FLUID, Particles
+from .particles import FLUID, Particles
 
 
 @ti.data_oriented
@@ -31,39 +37,20 @@ class TransportVelocity:
 
     @ti.func
     def _task(self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()):
-        # acc[:dim] sums a_b, acc[dim:] the boundary particles' m_b grad W, the body's
-        # direction. A boundary particle mirrors rho_i, as in the pressure term
-        rho_i, rho_j, mj = self.ps.rho[i], nb["rho"], self.m0
-        body = False
+        mj = self.m0
         if ti.static(not fluid_j):
-            body = self.ps.kind[j] == BODY
-            rho_j = ti.select(body, rho_i, rho_j)
             mj = self.ps.mass[j]
+        rho_i, rho_j = self.ps.rho[i], nb["rho"]
         coef = 1.0 / (rho_i * rho_i) + 1.0 / (rho_j * rho_j)
-        mgw = mj * self.kernel.grad(rij, r)
-        for d in ti.static(range(self.dim)):
-            acc[d] -= self.pb * coef * mgw[d]
-            if ti.static(not fluid_j):
-                acc[self.dim + d] += ti.select(body, mgw[d], 0.0)
+        acc -= self.pb * coef * mj * self.kernel.grad(rij, r)
 
     @ti.func
     def accelerate(self):
-        """a_b of each fluid particle at the current positions and densities.
-
-        Within the kernel's reach of a metaball, a_b's part normal to the body is
-        dropped. The boundary particles do not complete the kernel sum as the walls'
-        layers do, and that normal part, p_b times their deficit, drives the fluid into
-        the body far beyond any pressure the flow can raise: the eel's fluid reached 14
-        m/s in 0.5 s with it, and blew up as well with it faded out over the reach
-        (docs/physics.md, section 2)."""
+        """a_b of each fluid particle at the current positions and densities, over its
+        fluid and wall neighbours (config/checks.py keeps metaballs out)."""
         ps = self.ps
         for i in range(ps.n):
             if ps.kind[i] == FLUID:
-                acc = ti.Vector.zero(ti.f32, 2 * self.dim)
-                self.grid.for_each_neighbour(i, self._task, acc, ("rho",))
-                a = ti.Vector([acc[d] for d in ti.static(range(self.dim))])
-                g = ti.Vector([acc[self.dim + d] for d in ti.static(range(self.dim))])
-                g2 = g.norm_sqr()
-                if g2 > 0.0:
-                    a -= a.dot(g) / g2 * g
+                a = ti.Vector.zero(ti.f32, self.dim)
+                self.grid.for_each_neighbour(i, self._task, a, ("rho",))
                 self.a[ps.pid[i]] = a

@@ -124,6 +124,7 @@ def test_extrapolated_body_pressure_needs_boundary_coupling(capsys, tmp_path) ->
         ("sea_snake", ["sph.density=continuity"], '"summation"'),
         ("sea_snake", ["domain.walls.x_min=reflect"], '"periodic" or "particles"'),
         ("dam_break", ["sph.density=summation"], "a domain filled with fluid"),
+        ("eel_2d", [], "a scene without metaballs"),
     ],
 )
 def test_transport_velocity_needs_a_closed_flow(capsys, tmp_path, preset, sets, allowed) -> None:
