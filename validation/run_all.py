@@ -8,7 +8,9 @@ Runs, each into a fresh folder under ``renders/validation-<time>/``:
 - the cylinder towed at Re = 20 at D/dx = 10 and 20, its drag coefficient against Dennis &
   Chang (1970), C_D = 2.05, and the sphere at D/dx = 6 against the standard drag curve;
 - the prescribed eel at L/dx = 50 and 100, its slip ratio against Carling, Williams &
-  Bowtell (1998), 0.77.
+  Bowtell (1998), 0.77;
+- the Taylor-Green vortex at the eel's dx = 0.02 m and c0 = 15.4 m/s, with and without
+  the transport velocity, its decay's viscosity against nu + alpha h c0 / 8.
 Then prints the Markdown table that ``validation/README.md`` holds.
 """
 
@@ -20,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import taylor_green  # validation/taylor_green.py, beside this script
 
 from snake_taichi.apps.cli import main as cli
 from snake_taichi.data import read_csv
@@ -88,6 +91,21 @@ def eel(out: Path, resolutions: str) -> list[str]:
     return rows
 
 
+def vortex() -> list[str]:
+    """The Taylor-Green vortex's viscosity, plain and with the transport velocity."""
+    rows = []
+    for extra in ([], ["--transport"]):
+        t0 = time.perf_counter()
+        m = taylor_green.measure(taylor_green.parser().parse_args(extra))
+        rows.append(
+            f"| Taylor-Green vortex, dx = 0.02 m, c0 = 15.4 m/s"
+            f"{', transport velocity' if extra else ''} | fitted nu = {m['nu']:.2e} m^2/s "
+            f"over t = 1.2 to 3 s against nu_eff {m['nu_eff']:.2e} ({m['nu'] / m['nu_eff']:.2f} "
+            f"times) | {time.perf_counter() - t0:.0f} s |"
+        )
+    return rows
+
+
 def main(argv: list[str]) -> int:
     resolutions = argv[0] if argv else "10,20,40"
     root = new_run_dir("validation", None)
@@ -95,6 +113,7 @@ def main(argv: list[str]) -> int:
     rows += towed(root / "towed_cylinder", "towed_cylinder", "10,20")
     rows += towed(root / "towed_sphere", "towed_sphere", "6")
     rows += eel(root / "eel_2d", "50,100")
+    rows += vortex()
     table = "\n".join(["| case | result | wall time |", "|---|---|---|", *rows])
     (root / "table.md").write_text(table + "\n")
     print(table)

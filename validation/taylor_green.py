@@ -46,7 +46,8 @@ def scene(args: argparse.Namespace):
     return scene_from_dict(data, "<taylor_green>")
 
 
-def main(argv: list[str]) -> int:
+def parser() -> argparse.ArgumentParser:
+    """The script's options, which ``run_all.py`` fills in too."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--dx", type=float, default=0.02, help="particle spacing, m")
     p.add_argument("--c0", type=float, default=15.4, help="sound speed, m/s")
@@ -60,8 +61,12 @@ def main(argv: list[str]) -> int:
     p.add_argument("--transport", action="store_true", help="sph.transport_velocity = true")
     p.add_argument("--kernel", default="cubic", help="sph.kernel: cubic or wendland")
     p.add_argument("--h-factor", type=float, default=1.3, help="sph.h_factor")
-    args = p.parse_args(argv)
+    return p
 
+
+def measure(args: argparse.Namespace) -> dict:
+    """Run the vortex; the amplitudes, the fitted viscosity in windows and over the fit
+    range, and nu_eff, m^2/s."""
     from snake_taichi.physics.model import Simulation
 
     sc = scene(args)
@@ -69,15 +74,26 @@ def main(argv: list[str]) -> int:
     if args.relax > 0:
         tg.settle(sim, 1.0, 0.1 * args.dx, args.relax)
     t, a = tg.decay(sim, args.u0, K, args.duration)
-    nu_eff = args.nu + args.alpha * sc.sph.h_factor * args.dx * args.c0 / 8.0
     windows = []
     for start in np.arange(0.0, args.duration - 0.3, 0.6):
         w = (t > start) & (t <= start + 0.6)
-        windows.append(f"{tg.fitted_viscosity(t[w], a[w], K):.2e}")
+        windows.append(tg.fitted_viscosity(t[w], a[w], K))
     late = t >= args.fit_from
-    nu = tg.fitted_viscosity(t[late], a[late], K)
-    print(f"amplitude / U every 0.1 s: {' '.join(f'{x:.3f}' for x in a[1::2])}")
-    print(f"fitted nu in 0.6 s windows from t = 0: {', '.join(windows)} m^2/s")
+    return {
+        "amplitudes": a,
+        "windows": windows,
+        "nu": tg.fitted_viscosity(t[late], a[late], K),
+        "nu_eff": args.nu + args.alpha * sc.sph.h_factor * args.dx * args.c0 / 8.0,
+    }
+
+
+def main(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
+    m = measure(args)
+    nu, nu_eff = m["nu"], m["nu_eff"]
+    print(f"amplitude / U every 0.1 s: {' '.join(f'{x:.3f}' for x in m['amplitudes'][1::2])}")
+    windows = ", ".join(f"{w:.2e}" for w in m["windows"])
+    print(f"fitted nu in 0.6 s windows from t = 0: {windows} m^2/s")
     print(
         f"dx {args.dx} m, c0 {args.c0} m/s, alpha {args.alpha}, nu {args.nu} m^2/s, "
         f"transport velocity {'on' if args.transport else 'off'}: fitted nu {nu:.3e} over "

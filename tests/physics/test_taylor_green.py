@@ -19,7 +19,7 @@ def test_a_taylor_green_vortex_decays_at_the_effective_viscosity() -> None:
     """With the transport velocity, the fitted viscosity is nu + alpha h c0 / 8 within
     12%: the residual is the kernel's smoothing of the mode (k h = 0.2, a second-order
     error of a few percent) and the artificial viscosity's continuum estimate. Without
-    it the particles' disorder adds its own dissipation: 1.35 times here, 2.2 times at
+    it the particles' disorder adds its own dissipation: 1.35 times here, 2.1 times at
     the eel's c0 = 15.4 m/s and dx = 0.02 m (docs/physics.md, "The fluid's viscosity")."""
     dx = 1.0 / N
     overrides = {"sph__sound_speed": C0, "sph__alpha": ALPHA, "sph__viscosity": NU}
