@@ -59,7 +59,7 @@ def test_poiseuille_flow_between_particle_walls_with_the_transport_velocity() ->
     """Between no-slip particle walls H apart, a body force g drives u = g y (H - y) /
     (2 nu) (steady after ~10 H^2 / (pi^2 nu)). The transport velocity's sum runs over
     the walls' layers as over the fluid; the profile stays within 1% of the centre's
-    speed: 0.66% at most measured (the wall's first rows), 0.3% rms, as without it."""
+    speed: 0.66% at most measured, 0.3% rms, as without it."""
     height, dx, g, nu = 0.5, 0.025, 0.1, 0.05
     walls = {"x_min": "periodic", "x_max": "periodic", "y_min": "particles", "y_max": "particles"}
     data = {
