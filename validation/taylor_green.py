@@ -20,6 +20,7 @@ import sys
 import numpy as np
 
 from snake_taichi.config import scene_from_dict
+from snake_taichi.config.derived import derive
 from snake_taichi.run import taylor_green as tg
 
 K = 2.0 * math.pi  # one vortex pair across the 1 m box
@@ -83,7 +84,7 @@ def measure(args: argparse.Namespace) -> dict:
         "amplitudes": a,
         "windows": windows,
         "nu": tg.fitted_viscosity(t[late], a[late], K),
-        "nu_eff": args.nu + args.alpha * sc.sph.h_factor * args.dx * args.c0 / 8.0,
+        "nu_eff": derive(sc).nu_eff,
     }
 
 

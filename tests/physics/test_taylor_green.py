@@ -9,6 +9,7 @@ import math
 import numpy as np
 from conftest import periodic_box, scene_from
 
+from snake_taichi.config.derived import derive
 from snake_taichi.physics.model import Simulation
 from snake_taichi.run import taylor_green as tg
 from snake_taichi.setup.kinds import FLUID
@@ -33,7 +34,7 @@ def test_a_taylor_green_vortex_decays_at_the_effective_viscosity() -> None:
     t, a = tg.decay(sim, U0, K, 1.5)
     late = t > 0.3
     nu_fit = tg.fitted_viscosity(t[late], a[late], K)
-    nu_eff = NU + ALPHA * scene.sph.h_factor * dx * C0 / 8.0
+    nu_eff = derive(scene).nu_eff  # nu + alpha h c0 / 8
     assert abs(nu_fit / nu_eff - 1.0) < 0.12, (nu_fit, nu_eff)
 
 
