@@ -20,6 +20,7 @@ single quad: at 1280 x 720 the software rasteriser's circles alone took longer t
 the whole frame now does. ``video`` writes the frames.
 """
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -245,6 +246,7 @@ class Painter:
 
 
 TILE = 16  # pixels a side: the transpose's reads and writes stay in cache lines
+PACK = 4  # pixels whose RGB bytes one packed row write fills: 3 u32 words
 
 
 def to_rgb8(buf: np.ndarray, out: np.ndarray) -> None:
@@ -253,7 +255,20 @@ def to_rgb8(buf: np.ndarray, out: np.ndarray) -> None:
     # flat views: the kernel computes each index itself, which LLVM keeps cheaper
     # than a 3-D ndarray's strided indexing
     w, h = buf.shape[:2]
-    _to_rgb8(np.ascontiguousarray(buf).reshape(-1), out.reshape(-1), w, h)
+    src = np.ascontiguousarray(buf).reshape(-1)
+    flat = out.reshape(-1)
+    if packs(w, flat):
+        _to_rgb8_packed(src, flat.view(np.uint32), w, h)
+    else:
+        _to_rgb8(src, flat, w, h)
+
+
+def packs(w: int, flat: np.ndarray) -> bool:
+    """Whether a row of ``w`` RGB8 pixels goes out as whole little-endian u32 words:
+    3 words per 4 pixels, so the width must be a multiple of 4 and the image's bytes
+    aligned to 4 (numpy's own allocations are)."""
+    aligned = flat.flags.c_contiguous and flat.ctypes.data % 4 == 0
+    return sys.byteorder == "little" and w % PACK == 0 and aligned
 
 
 @ti.kernel
@@ -274,3 +289,28 @@ def _to_rgb8(
                 for c in ti.static(range(3)):
                     level = ti.math.clamp(buf[src + c], 0.0, 1.0) * 255.0
                     out[dst + c] = ti.cast(level, ti.u8)
+
+
+@ti.kernel
+def _to_rgb8_packed(
+    buf: ti.types.ndarray(dtype=ti.f32, ndim=1),
+    out: ti.types.ndarray(dtype=ti.u32, ndim=1),
+    w: ti.i32,
+    h: ti.i32,
+):
+    # the same bytes as _to_rgb8, each 4 pixels' 12 bytes stored as 3 u32 words: the
+    # byte stores were most of its time (2.0 to 2.3 against 5.7 to 6.7 ms at 1280 x 720)
+    for bx, by in ti.ndrange((w + TILE - 1) // TILE, (h + TILE - 1) // TILE):
+        for j, g in ti.ndrange(TILE, TILE // PACK):
+            px0, py = bx * TILE + g * PACK, by * TILE + j
+            if px0 < w and py < h:
+                b = ti.Vector([0] * (3 * PACK), ti.u32)
+                for q in ti.static(range(PACK)):
+                    src = ((px0 + q) * h + py) * 4
+                    for c in ti.static(range(3)):
+                        level = ti.math.clamp(buf[src + c], 0.0, 1.0) * 255.0
+                        b[3 * q + c] = ti.cast(level, ti.u32)
+                dst = ((h - 1 - py) * w + px0) * 3 // 4
+                for k in ti.static(range(3)):
+                    word = b[4 * k] | (b[4 * k + 1] << 8) | (b[4 * k + 2] << 16)
+                    out[dst + k] = word | (b[4 * k + 3] << 24)

@@ -14,7 +14,7 @@ import taichi as ti
 from conftest import ROOT, SCENES, preset
 
 from snake_taichi.physics.model import Simulation
-from snake_taichi.render.painter import BACKGROUND, SNAKE_COLOUR, View, to_rgb8
+from snake_taichi.render.painter import BACKGROUND, SNAKE_COLOUR, View, packs, to_rgb8
 from snake_taichi.render.video import FrameWriter
 
 pytestmark = pytest.mark.usefixtures("vulkan")
@@ -38,12 +38,15 @@ def test_frame_content(tmp_path) -> None:
     scene = preset("sea_snake", bodies__0__head=[3.5, 0.3], render__width=640, render__height=64)
     sim = Simulation(scene)
     fw = FrameWriter(sim, tmp_path)
-    # the readback's conversion: transposed, flipped to row 0 on top, clamped, RGB
-    buf = np.random.default_rng(1).uniform(-0.2, 1.2, (640, 64, 4)).astype(np.float32)
-    img = np.empty((64, 640, 3), dtype=np.uint8)
-    to_rgb8(buf, img)
-    want = (np.clip(buf[:, ::-1, :3], 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
-    assert np.array_equal(img, want.transpose(1, 0, 2))
+    # the readback's conversion: transposed, flipped to row 0 on top, clamped, RGB;
+    # packed into u32 words where the width is a multiple of 4, byte by byte where not
+    for w, h, packed in ((640, 64, True), (642, 37, False)):
+        buf = np.random.default_rng(1).uniform(-0.2, 1.2, (w, h, 4)).astype(np.float32)
+        img = np.empty((h, w, 3), dtype=np.uint8)
+        assert packs(w, img.reshape(-1)) == packed
+        to_rgb8(buf, img)
+        want = (np.clip(buf[:, ::-1, :3], 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
+        assert np.array_equal(img, want.transpose(1, 0, 2)), (w, h)
     first = fw.render() / 255.0
     sim.advance(0.25)
     second = fw.render() / 255.0
