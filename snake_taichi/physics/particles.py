@@ -137,6 +137,16 @@ class Particles:
             self._scalar_by_pid(field, out)
         return out
 
+    def copy_by_pid(self, name: str, target) -> None:
+        """Field ``name`` into ``target``, a Taichi field of its shape and type, in
+        original-id order: :meth:`numpy_by_pid` without leaving Taichi."""
+        self._copy_by_pid(getattr(self, name), target)
+
+    @ti.kernel
+    def _copy_by_pid(self, field: ti.template(), target: ti.template()):
+        for i in range(self.n):
+            target[self.pid[i]] = field[i]
+
     @ti.kernel
     def _vector_by_pid(self, field: ti.template(), out: ti.types.ndarray(), width: ti.template()):
         for i in range(self.n):

@@ -143,14 +143,15 @@ class Painter:
         self.kind.from_numpy(sim.kinds().astype(np.int32))  # a particle's kind never changes
 
     def load(self, sim: Simulation, balls: dict[str, np.ndarray]) -> None:
-        """The state to paint, from the simulation's public arrays (``balls``: its
+        """The state to paint, through the simulation's public API (``balls``: its
         :meth:`~snake_taichi.physics.model.Simulation.metaballs` now)."""
-        self.x.from_numpy(sim.positions().astype(np.float32))
+        sim.copy_by_pid("x", self.x)
         if self.mode == 0:
-            self.v.from_numpy(sim.velocities().astype(np.float32))
+            sim.copy_by_pid("v", self.v)
+        elif self.mode == 1:
+            sim.copy_by_pid("p", self.q)
         else:
-            q = sim.pressures() if self.mode == 1 else sim.vorticity()
-            self.q.from_numpy(q.astype(np.float32))
+            self.q.from_numpy(sim.vorticity().astype(np.float32))
         if self.has_balls:
             self.ball_x.from_numpy(balls["X"].astype(np.float32))
             self.ball_r.from_numpy(balls["R"].astype(np.float32))

@@ -115,11 +115,11 @@ class Raster3D:
         self.view[5, 0] = focal
 
     def load(self, sim: Simulation, centres: np.ndarray, radii: np.ndarray, slab) -> None:
-        """The state to draw: the particles from ``sim``'s public arrays, the metaballs
+        """The state to draw: the particles by pid through ``sim``'s public API, the metaballs
         at ``centres`` (shifted into view), the fluid within ``slab`` = (z_lo, z_hi),
         and the camera as ``set_camera`` aimed it."""
-        self.x.from_numpy(sim.positions().astype(np.float32))
-        self.v.from_numpy(sim.velocities().astype(np.float32))
+        sim.copy_by_pid("x", self.x)
+        sim.copy_by_pid("v", self.v)
         if len(radii):
             self.ball_x.from_numpy(np.asarray(centres, np.float32))
             self.ball_r.from_numpy(np.asarray(radii, np.float32))

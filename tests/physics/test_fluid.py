@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import taichi as ti
 from conftest import assert_same_particles, periodic_box, preset, scene_from
 
 from snake_taichi.physics import backend
@@ -213,6 +214,22 @@ def test_neighbour_lists_give_the_same_flow_as_rebuilding_every_step(name, steps
     dev = np.abs(exact.positions() - listed.positions()).max(axis=1) / exact.der.dx
     assert np.percentile(dev, 99) < 1e-3, np.percentile(dev, 99)
     assert dev.max() < 0.05, dev.max()
+
+
+def test_copy_by_pid_gives_the_numpy_views_after_reordering() -> None:
+    # the renderers read each frame's particles field to field; after rebuilds have
+    # reordered the particles, the copies must be what positions() and its kin give
+    sim = Simulation(preset("dam_break", fluid__spacing=0.01))
+    sim.advance(0.05)
+    assert sim.rebuilds > 1 and not np.array_equal(sim.ps.pid.to_numpy(), np.arange(sim.ps.n))
+    n = sim.n_particles
+    for name, view in (("x", sim.positions), ("v", sim.velocities), ("p", sim.pressures)):
+        vector = name != "p"
+        target = ti.Vector.field(sim.dim, ti.f32, n) if vector else ti.field(ti.f32, n)
+        sim.copy_by_pid(name, target)
+        assert np.array_equal(target.to_numpy(), view()), name
+    with pytest.raises(ValueError, match="kind"):
+        sim.copy_by_pid("kind", ti.field(ti.i32, n))
 
 
 def pair_sums(scene, once: bool, seed: int = 7, staged: bool = True) -> dict[str, np.ndarray]:
