@@ -238,10 +238,12 @@ class Raster3D:
                 self.top[px, py] = id
 
     @ti.kernel
-    def spheres(self, n_balls: ti.i32, second: ti.template()):
+    def spheres(self, n_balls: ti.i32, back: ti.i32, second: ti.template()):
         """Each drawn sphere's disc on the screen, at the depth of the sphere's surface
-        behind each pixel: the particles, then the first ``n_balls`` metaballs."""
-        for i in range(self.n + n_balls):
+        behind each pixel: the particles, then the first ``n_balls`` metaballs; with
+        ``back``, in the reverse order."""
+        for k in range(self.n + n_balls):
+            i = ti.select(back, self.n + n_balls - 1 - k, k)
             c, r, shown = self._sphere(i)
             s, rp, dist, z = self._disc(c, r)
             if shown and z > r + NEAR:
@@ -328,8 +330,12 @@ class Raster3D:
         and ``mesh`` (a ``BodyMesh`` with triangles, or None)."""
         self.clear()
         tris = mesh.n_indices // 3 if mesh is not None else 0
+        # the particles' ids follow the setup's lattices, z fastest: each column drawn
+        # from the camera's side first, most hits fail the plain read before their
+        # atomic (the 100k dam break seen from +z: 114k atomics, not 2.38M)
+        back = int(self.view[1][2] < 0.0)  # the camera looks towards -z
         for second in (False,) if self.packed else (False, True):
-            self.spheres(n_balls, second)
+            self.spheres(n_balls, back, second)
             if tris:
                 self.triangles(mesh.vertices, mesh.indices, tris, second)
         if self.packed:

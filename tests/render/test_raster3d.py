@@ -94,3 +94,25 @@ def test_one_pass_and_two_pass_depth_tests_agree(surface: str) -> None:
     bare = painted(sim, r, True)[0][body]  # without the body: the far block behind it
     # touching spheres on a square lattice seen along its axis leave 1 - pi/4 of it
     assert (bare >= 0).mean() > 0.75
+
+
+@pytest.mark.parametrize("packed", [True, False])
+def test_the_drawing_order_does_not_change_the_owners(packed: bool) -> None:
+    """Spheres drawn nearest first (as ``paint`` orders them for this camera) or
+    farthest first leave every pixel the same owner: the plain read before each
+    atomic only skips hits that would lose."""
+    sim = Simulation(sphere_before_slab())
+    mb = sim.metaballs()
+    raster = Raster3D(sim, W, H, 0.025, packed=packed)
+    raster.set_camera(EYE, LOOK, (0.0, 1.0, 0.0), FOV)
+    raster.load(sim, mb["X"], mb["R"], (-math.inf, math.inf))
+    owners = []
+    for back in (0, 1):
+        raster.clear()
+        for second in (False,) if packed else (False, True):
+            raster.spheres(len(mb["X"]), back, second)
+        if packed:
+            raster.unpack()
+        owners.append(raster.top.to_numpy())
+    assert (owners[0] >= 0).mean() > 0.05
+    assert np.array_equal(owners[0], owners[1])
