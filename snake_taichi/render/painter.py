@@ -177,7 +177,10 @@ class Painter:
         for px, py in self.top:
             self.top[px, py] = -1
         r = self.r_px
-        for i in range(self.n):
+        # the largest pid first: a later, smaller one fails the plain read and skips
+        # its atomic, which the max would have ignored anyway
+        for k in range(self.n):
+            i = self.n - 1 - k
             if self.kind[i] != BODY:
                 x = self.x[i]
                 cx = (x[0] - self.origin[0]) * self.scale  # pixel coordinates, y up
@@ -189,7 +192,7 @@ class Painter:
                 for px in range(x0, x1 + 1):
                     for py in range(y0, y1 + 1):
                         dx, dy = px + 0.5 - cx, py + 0.5 - cy
-                        if dx * dx + dy * dy <= r * r:
+                        if dx * dx + dy * dy <= r * r and i > self.top[px, py]:
                             ti.atomic_max(self.top[px, py], i)
 
     @ti.func

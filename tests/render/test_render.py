@@ -11,7 +11,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 import taichi as ti
-from conftest import ROOT, SCENES, preset
+from conftest import ROOT, SCENES, periodic_box, preset
 
 from snake_taichi.physics.model import Simulation
 from snake_taichi.render.painter import BACKGROUND, SNAKE_COLOUR, View, packs, to_rgb8
@@ -242,3 +242,29 @@ def test_the_colour_range_follows_the_gait_when_no_reference_speed_is_given() ->
     fake = SimpleNamespace(scene=scene, der=derive(scene))
     lo, hi = colour_range(fake)
     assert lo == 0.0 and hi == reference_speed(scene) > 0.0
+
+
+def test_each_pixel_shows_the_largest_pid_covering_it() -> None:
+    # splat draws the largest pid first and skips the atomic of any smaller one: every
+    # pixel must still hold the largest pid whose disc covers its centre (numpy oracle)
+    from snake_taichi.render.painter import Painter
+
+    sim = Simulation(periodic_box(10, 0.1, render__particle_scale=2.5))
+    rng = np.random.default_rng(3)
+    x = sim.positions() + rng.uniform(-0.03, 0.03, (sim.n_particles, 2))
+    sim.ps.x.from_numpy(x[sim.ps.pid.to_numpy()].astype(np.float32))
+    view = View((0.0, 0.0), (1.0, 1.0), 96, 96)
+    painter = Painter(sim, view, [])
+    painter.load(sim, sim.metaballs())
+    painter.splat()
+    top = painter.top.to_numpy()
+    centres = (sim.positions() - np.asarray(view.origin)) * view.scale
+    px, py = np.meshgrid(np.arange(96) + 0.5, np.arange(96) + 0.5, indexing="ij")
+    want = np.full((96, 96), -1)
+    for i, (cx, cy) in enumerate(centres.astype(np.float32)):
+        want[(px - cx) ** 2 + (py - cy) ** 2 <= np.float32(painter.r_px) ** 2] = i
+    assert (want >= 0).mean() > 0.9 and len(np.unique(want)) > 60
+    dist = np.hypot(px[..., None] - centres[:, 0], py[..., None] - centres[:, 1])
+    edge = np.abs(dist - painter.r_px)
+    near = edge.min(axis=2) < 1e-3  # pixel centres on a disc's rim: f32 rounding decides
+    assert np.array_equal(top[~near], want[~near])
