@@ -56,7 +56,9 @@ FIELDS = (
     "render_ms_per_frame",
     "render_draw_ms",
     "render_floor_ms",
+    "render_ratio",
 )
+NO_RENDER = dict.fromkeys(FIELDS[-4:])  # a row without a picture measured
 
 
 def scene_for(case: str, n: int):
@@ -114,9 +116,7 @@ def child(
     pairs = zip(times, rebuilds, strict=True)
     clean = sorted(1e3 * t - r * rebuild_ms / block_steps for t, r in pairs)
     ms = clean[len(clean) // 2] + rebuild_ms * sum(rebuilds) / steps
-    render_ms = render_cost(sim) if render else {"render_ms_per_frame": None,
-                                                  "render_draw_ms": None,
-                                                  "render_floor_ms": None}  # fmt: skip
+    render_ms = render_cost(sim) if render else NO_RENDER
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     fields = field_bytes(sim)
     backend.reset()
@@ -274,9 +274,8 @@ def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
     from snake_taichi.render.scene3d import frame_writer
     from snake_taichi.render.vulkan import vulkan_available
 
-    none = {"render_ms_per_frame": None, "render_draw_ms": None, "render_floor_ms": None}
     if not vulkan_available():
-        return none
+        return NO_RENDER
     scene = sim.scene
     sim.scene = dataclasses.replace(
         scene, render=dataclasses.replace(scene.render, width=1280, height=720, fps=1e9)
@@ -286,26 +285,28 @@ def render_cost(sim, frames: int = 10) -> dict[str, float | None]:
         fw.write_frame()  # compiles the paint kernels; ms_per_frame leaves it out
         for _ in range(frames):
             fw.write_frame()
-        draw = []
-        for _ in range(frames):
-            t = time.perf_counter()
-            fw.render()
-            draw.append(1e3 * (time.perf_counter() - t))
-        # the same window (GGUI takes one per process): an empty image, set and read
+        # the same window (GGUI takes one per process): an empty image, set and read;
+        # each picture beside a floor, so that the ratio is of pairs taken in the same
+        # tens of milliseconds (this machine's speed drifts by a third within minutes)
         image = ti.Vector.field(4, ti.u8, (1280, 720))
-        floor = []
-        for _ in range(frames + 1):
+        draw, floor = [], []
+        for k in range(2 * frames + 1):
             t = time.perf_counter()
-            fw.canvas.set_image(image)
-            fw.window.get_image_buffer_as_numpy()
-            floor.append(1e3 * (time.perf_counter() - t))
+            if k % 2:
+                fw.render()
+            else:
+                fw.canvas.set_image(image)
+                fw.window.get_image_buffer_as_numpy()
+            (draw if k % 2 else floor).append(1e3 * (time.perf_counter() - t))
+        floor = floor[1:]  # the first set_image of the empty image uploads it anew
         fw.close()  # after the measurements: a 3D writer frees its window here
         ms = fw.ms_per_frame()
     sim.scene = scene
     return {
         "render_ms_per_frame": ms,
         "render_draw_ms": statistics.median(draw),
-        "render_floor_ms": statistics.median(floor[1:]),
+        "render_floor_ms": statistics.median(floor),
+        "render_ratio": statistics.median(d / f for d, f in zip(draw, floor, strict=True)),
     }
 
 
@@ -472,6 +473,12 @@ def case_ratios(rows: list[dict]) -> list[str]:
     return out
 
 
+def render_ratio(row: dict) -> float:
+    """The picture over GGUI's floor: the median of side-by-side pairs (a bench.json
+    from before them: the ratio of the medians)."""
+    return row.get("render_ratio") or row["render_draw_ms"] / row["render_floor_ms"]
+
+
 def markdown(rows: list[dict], host: dict[str, Any]) -> str:
     head = (
         "| case | N fluid | threads | Mparticle-steps/s | ms/step | rebuild (every) | density "
@@ -497,9 +504,9 @@ def markdown(rows: list[dict], host: dict[str, Any]) -> str:
             lines.append(
                 f"\n{r['case']} at N = {r['n_fluid']}: a 1280 x 720 picture costs "
                 f"{r['render_draw_ms']:.1f} ms against GGUI's floor of "
-                f"{r['render_floor_ms']:.1f} ms ({r['render_draw_ms'] / r['render_floor_ms']:.2f}"
-                f" times; issue 23 asks for at most 2), {r['render_ms_per_frame']:.1f} ms with "
-                "PNG and H.264"
+                f"{r['render_floor_ms']:.1f} ms ({render_ratio(r):.2f} times, the median of "
+                f"pairs taken side by side; issue 23 asks for at most 2), "
+                f"{r['render_ms_per_frame']:.1f} ms with PNG and H.264"
             )
     before, after = host["reference_ms"]
     lines += [
