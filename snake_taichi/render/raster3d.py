@@ -115,9 +115,9 @@ class Raster3D:
         self.view[5, 0] = focal
 
     def load(self, sim: Simulation, centres: np.ndarray, radii: np.ndarray, slab) -> None:
-        """The state to draw: the particles by pid through ``sim``'s public API, the metaballs
-        at ``centres`` (shifted into view), the fluid within ``slab`` = (z_lo, z_hi),
-        and the camera as ``set_camera`` aimed it."""
+        """The state to draw: the particles by pid through ``sim``'s public API, the
+        metaballs at ``centres`` (shifted into view), the fluid within ``slab`` = (z_lo,
+        z_hi), and the camera as ``set_camera`` aimed it."""
         sim.copy_by_pid("x", self.x)
         sim.copy_by_pid("v", self.v)
         if len(radii):
