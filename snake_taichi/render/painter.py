@@ -262,9 +262,9 @@ def to_rgb8(buf: np.ndarray, out: np.ndarray) -> None:
     src = np.ascontiguousarray(buf).reshape(-1)
     flat = out.reshape(-1)
     if packs(w, flat):
-        _to_rgb8_packed(src, flat.view(np.uint32), w, h)
+        _to_rgb8(src, flat.view(np.uint32), w, h, True)
     else:
-        _to_rgb8(src, flat, w, h)
+        _to_rgb8(src, flat, w, h, False)
 
 
 def packs(w: int, flat: np.ndarray) -> bool:
@@ -275,46 +275,42 @@ def packs(w: int, flat: np.ndarray) -> bool:
     return sys.byteorder == "little" and w % PACK == 0 and aligned
 
 
+@ti.func
+def _level(buf: ti.template(), src):
+    """The 8-bit level of the float at ``buf[src]``, clamped to [0, 1]."""
+    return ti.cast(ti.math.clamp(buf[src], 0.0, 1.0) * 255.0, ti.u32)
+
+
 @ti.kernel
 def _to_rgb8(
     buf: ti.types.ndarray(dtype=ti.f32, ndim=1),
-    out: ti.types.ndarray(dtype=ti.u8, ndim=1),
+    out: ti.types.ndarray(ndim=1),
     w: ti.i32,
     h: ti.i32,
+    packed: ti.template(),
 ):
     # a transpose in tiles: row by row, one side's accesses would stride a whole
-    # image row apart (half the time of the untiled loop at 1280 x 720)
+    # image row apart (half the time of the untiled loop at 1280 x 720). Packed (out
+    # u32): each 4 pixels' 12 bytes as 3 words, the same bytes; the byte stores were
+    # most of the time (2.0 to 2.3 against 5.7 to 6.7 ms at 1280 x 720)
     for bx, by in ti.ndrange((w + TILE - 1) // TILE, (h + TILE - 1) // TILE):
-        for i, j in ti.ndrange(TILE, TILE):
-            px, py = bx * TILE + i, by * TILE + j
-            if px < w and py < h:
-                src = (px * h + py) * 4
-                dst = ((h - 1 - py) * w + px) * 3
-                for c in ti.static(range(3)):
-                    level = ti.math.clamp(buf[src + c], 0.0, 1.0) * 255.0
-                    out[dst + c] = ti.cast(level, ti.u8)
-
-
-@ti.kernel
-def _to_rgb8_packed(
-    buf: ti.types.ndarray(dtype=ti.f32, ndim=1),
-    out: ti.types.ndarray(dtype=ti.u32, ndim=1),
-    w: ti.i32,
-    h: ti.i32,
-):
-    # the same bytes as _to_rgb8, each 4 pixels' 12 bytes stored as 3 u32 words: the
-    # byte stores were most of its time (2.0 to 2.3 against 5.7 to 6.7 ms at 1280 x 720)
-    for bx, by in ti.ndrange((w + TILE - 1) // TILE, (h + TILE - 1) // TILE):
-        for j, g in ti.ndrange(TILE, TILE // PACK):
-            px0, py = bx * TILE + g * PACK, by * TILE + j
-            if px0 < w and py < h:
-                b = ti.Vector([0] * (3 * PACK), ti.u32)
-                for q in ti.static(range(PACK)):
-                    src = ((px0 + q) * h + py) * 4
+        if ti.static(packed):
+            for j, g in ti.ndrange(TILE, TILE // PACK):
+                px0, py = bx * TILE + g * PACK, by * TILE + j
+                if px0 < w and py < h:
+                    b = ti.Vector([0] * (3 * PACK), ti.u32)
+                    for q in ti.static(range(PACK)):
+                        for c in ti.static(range(3)):
+                            b[3 * q + c] = _level(buf, ((px0 + q) * h + py) * 4 + c)
+                    dst = ((h - 1 - py) * w + px0) * 3 // 4
+                    for k in ti.static(range(3)):
+                        word = b[4 * k] | (b[4 * k + 1] << 8) | (b[4 * k + 2] << 16)
+                        out[dst + k] = word | (b[4 * k + 3] << 24)
+        else:
+            for i, j in ti.ndrange(TILE, TILE):
+                px, py = bx * TILE + i, by * TILE + j
+                if px < w and py < h:
+                    src = (px * h + py) * 4
+                    dst = ((h - 1 - py) * w + px) * 3
                     for c in ti.static(range(3)):
-                        level = ti.math.clamp(buf[src + c], 0.0, 1.0) * 255.0
-                        b[3 * q + c] = ti.cast(level, ti.u32)
-                dst = ((h - 1 - py) * w + px0) * 3 // 4
-                for k in ti.static(range(3)):
-                    word = b[4 * k] | (b[4 * k + 1] << 8) | (b[4 * k + 2] << 16)
-                    out[dst + k] = word | (b[4 * k + 3] << 24)
+                        out[dst + c] = ti.cast(_level(buf, src + c), ti.u8)
