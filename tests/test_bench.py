@@ -8,7 +8,7 @@ import sys
 import pytest
 from conftest import ROOT
 
-from bench.__main__ import FIELDS
+from bench.cases import FIELDS
 
 
 def test_bench_quick(tmp_path) -> None:
@@ -68,7 +68,7 @@ def test_bench_rejects_a_size_too_coarse_for_the_case(tmp_path) -> None:
 
 
 def test_probe_result_line_is_parsed_and_set_beside_the_dam_break() -> None:
-    from bench.__main__ import parse_probe, probe_markdown
+    from bench.probe import parse_probe, probe_markdown
 
     out = (
         "warmup(3 steps incl. JIT) 2.10s; timed 150 steps in 2.7s\n"
