@@ -14,6 +14,8 @@ MAX_N = {SWIMMING: 100_000, "dam_break_3d": 100_000, "sea_snake_3d": 100_000}  #
 THREE_D = {"dam_break_3d": "3D dam break", "sea_snake_3d": "3D snake"}
 SWIM_S = {False: 5.0, True: 0.2}  # seconds swum before the restart (full, --quick)
 CHECKPOINTS = ROOT / "renders" / "bench-checkpoints"
+# the picture's: the whole frame, the picture, GGUI's floor and their paired ratio
+RENDER_FIELDS = ("render_ms_per_frame", "render_draw_ms", "render_floor_ms", "render_ratio")
 FIELDS = (
     "case",
     "n_fluid",
@@ -29,12 +31,9 @@ FIELDS = (
     "warm_compile_s",
     "peak_rss_mb",
     "bytes_per_particle",
-    "render_ms_per_frame",
-    "render_draw_ms",
-    "render_floor_ms",
-    "render_ratio",
+    *RENDER_FIELDS,
 )
-NO_RENDER = dict.fromkeys(FIELDS[-4:])  # a row without a picture measured
+NO_RENDER = dict.fromkeys(RENDER_FIELDS)  # a row without a picture measured
 
 
 def scene_for(case: str, n: int):
