@@ -58,3 +58,16 @@ def test_spinners_end_with_their_parent() -> None:
     while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(alive(pid) for pid in pids)
+
+
+def test_the_command_lines_switch_asks_before_the_backend_starts(monkeypatch, capsys) -> None:
+    # `snake-taichi run --keep-awake` sets the switch that backend.init reads; a scene
+    # that does not exist stops the run at its load, before any Taichi work
+    from snake_taichi.apps import cli
+
+    monkeypatch.setenv(keep_awake.SWITCH, "0")  # restored after the test, as it was
+    assert cli.main(["run", "no_such_scene_here", "--no-render"]) == 2
+    assert not keep_awake.requested()
+    assert cli.main(["run", "no_such_scene_here", "--no-render", "--keep-awake"]) == 2
+    assert keep_awake.requested()
+    assert "no_such_scene_here" in capsys.readouterr().err
