@@ -247,11 +247,12 @@ class Raster3D:
             c, r, shown = self._sphere(i)
             s, rp, dist, z = self._disc(c, r)
             if shown and z > r + NEAR:
-                self.disc[i] = ti.Vector([s[0], s[1], rp])
-                colour = ti.Vector(BODY_COLOUR)
-                if i < self.n:
-                    colour = self._fluid_colour(i)
-                self.colour[i] = colour
+                if ti.static(not second):  # the shade's disc and colour: the first pass's
+                    self.disc[i] = ti.Vector([s[0], s[1], rp])
+                    colour = ti.Vector(BODY_COLOUR)
+                    if i < self.n:
+                        colour = self._fluid_colour(i)
+                    self.colour[i] = colour
                 x0, x1, _, _ = self._box(s - rp, s + rp)
                 inv = 1.0 / (rp * rp)
                 for px in range(x0, x1 + 1):
