@@ -32,10 +32,9 @@ import taichi as ti
 
 from ..physics.model import Simulation
 from ..setup.kinds import FLUID
-from .painter import colormap_table, colour_range
+from .painter import BACKGROUND, SNAKE_COLOUR, colormap_table, colour_range
 
-BACKGROUND = (0.06, 0.07, 0.10)
-BODY_COLOUR = (0.93, 0.62, 0.18)
+BODY_COLOUR = tuple(SNAKE_COLOUR.tolist())  # the 2D frames' snake colour, as a constant
 AMBIENT = 0.35
 NEAR = 1e-3  # m: hits nearer than this to the pinhole are not drawn
 FAR_KEY = 0x7F7FFFFF  # the bits of the largest f32: no hit yet
