@@ -77,7 +77,15 @@ class Raster3D:
         self.x = ti.Vector.field(3, ti.f32, n)  # positions by pid, m
         self.v = ti.Vector.field(3, ti.f32, n)  # velocities by pid, m/s
         self.kind = ti.field(ti.i32, n)
-        self.kind.from_numpy(sim.kinds().astype(np.int32))  # a particle's kind never changes
+        kinds = sim.kinds().astype(np.int32)
+        self.kind.from_numpy(kinds)  # a particle's kind never changes
+        # the fluid's pids, the only particles drawn: the sphere pass loops over these
+        # alone, so that its blocks of the range (one a thread) hold fluid, not walls
+        fluid = np.flatnonzero(kinds == FLUID).astype(np.int32)
+        self.n_fluid = len(fluid)
+        self.fluid_ids = ti.field(ti.i32, max(self.n_fluid, 1))
+        if self.n_fluid:
+            self.fluid_ids.from_numpy(fluid)
         self.n_balls = max(len(sim.metaballs()["R"]), 1)
         # each drawn sphere's disc (x, y, radius; px) and colour, for the shade kernel
         self.disc = ti.Vector.field(3, ti.f32, n + self.n_balls)
@@ -201,7 +209,7 @@ class Raster3D:
             # a plain read first: most hits lie behind the pixel's nearest so far, and
             # skipping their atomics leaves the minimum as it would be
             if ti.static(self.packed):
-                packed = (ti.cast(key, ti.i64) << 32) | ti.cast(TOP_ID - i, ti.i64)
+                packed = self._packed(key, i)
                 if packed < self.packed_key[px, py]:
                     ti.atomic_min(self.packed_key[px, py], packed)
             elif ti.static(not second):
@@ -209,6 +217,26 @@ class Raster3D:
                     ti.atomic_min(self.depth[px, py], key)
             elif key <= self.depth[px, py] + SLACK:
                 ti.atomic_max(self.top[px, py], i)
+
+    @ti.func
+    def _packed(self, key, i):
+        """The one-pass path's 64-bit key: distance bits above TOP_ID - id."""
+        return (ti.cast(key, ti.i64) << 32) | ti.cast(TOP_ID - i, ti.i64)
+
+    @ti.func
+    def _may_keep(self, px, py, lo, i, second: ti.template()):
+        """Whether a hit of primitive i at pixel (px, py) at distance lo or beyond could
+        pass :meth:`_keep`'s test: a sphere's hits are at dist - r sqrt(1 - e) >= lo when lo
+        is at most dist - r, and where this says no, ``_keep`` would keep none."""
+        key = ti.bit_cast(ti.cast(lo, ti.f32), ti.i32)
+        may = True
+        if ti.static(self.packed):
+            may = self._packed(key, i) < self.packed_key[px, py]
+        elif ti.static(not second):
+            may = key < self.depth[px, py]
+        else:
+            may = key <= self.depth[px, py] + SLACK
+        return may
 
     @ti.func
     def _box(self, lo, hi):
@@ -239,10 +267,14 @@ class Raster3D:
     @ti.kernel
     def spheres(self, n_balls: ti.i32, back: ti.i32, second: ti.template()):
         """Each drawn sphere's disc on the screen, at the depth of the sphere's surface
-        behind each pixel: the particles, then the first ``n_balls`` metaballs; with
-        ``back``, in the reverse order."""
-        for k in range(self.n + n_balls):
-            i = ti.select(back, self.n + n_balls - 1 - k, k)
+        behind each pixel: the fluid particles, then the first ``n_balls`` metaballs;
+        with ``back``, in the reverse order."""
+        count = self.n_fluid + n_balls
+        for k in range(count):
+            q = ti.select(back, count - 1 - k, k)
+            i = self.n + q - self.n_fluid  # a metaball
+            if q < self.n_fluid:
+                i = self.fluid_ids[q]
             c, r, shown = self._sphere(i)
             s, rp, dist, z = self._disc(c, r)
             if shown and z > r + NEAR:
@@ -254,6 +286,9 @@ class Raster3D:
                     self.colour[i] = colour
                 x0, x1, _, _ = self._box(s - rp, s + rp)
                 inv = 1.0 / (rp * rp)
+                # below the nearest of its hits (at the disc's centre), with 10 ppm to
+                # spare for a square root the fast math may round up
+                lo = dist - r * 1.00001
                 for px in range(x0, x1 + 1):
                     # the column's run of pixel centres inside the disc: the pixels a
                     # box would test and miss are half of them at a few pixels across
@@ -262,9 +297,12 @@ class Raster3D:
                     y0 = ti.max(ti.cast(ti.ceil(s[1] - half - 0.5), ti.i32), 0)
                     y1 = ti.min(ti.cast(ti.floor(s[1] + half - 0.5), ti.i32), self.H - 1)
                     for py in range(y0, y1 + 1):
-                        ey = py + 0.5 - s[1]
-                        e = ti.min((ex * ex + ey * ey) * inv, 1.0)
-                        self._keep(px, py, dist - r * ti.sqrt(1.0 - e), i, second)
+                        # most pixels of a hidden sphere fail on its nearest hit: one
+                        # read, no square root (the 100k dam break's pass 20 -> 15 ms)
+                        if self._may_keep(px, py, lo, i, second):
+                            ey = py + 0.5 - s[1]
+                            e = ti.min((ex * ex + ey * ey) * inv, 1.0)
+                            self._keep(px, py, dist - r * ti.sqrt(1.0 - e), i, second)
 
     @ti.kernel
     def triangles(

@@ -116,3 +116,50 @@ def test_the_drawing_order_does_not_change_the_owners(packed: bool) -> None:
         owners.append(raster.top.to_numpy())
     assert (owners[0] >= 0).mean() > 0.05
     assert np.array_equal(owners[0], owners[1])
+
+
+def nearest_sphere(sim: Simulation, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """numpy's (owner, margin) per pixel of ``painted``'s camera: the sphere whose
+    impostor lies nearest there (fluid particles by pid, then the metaballs), and the
+    relative gap to the next nearest (inf where none is), in float64."""
+    rows, focal = camera_basis(EYE, LOOK, (0.0, 1.0, 0.0), FOV, H)
+    fluid = np.flatnonzero(sim.kinds() == 0)
+    mb = sim.metaballs()
+    centres = np.concatenate([sim.positions()[fluid], mb["X"]])
+    radii = np.concatenate([np.full(len(fluid), radius), mb["R"]])
+    ids = np.concatenate([fluid, sim.n_particles + np.arange(len(mb["R"]))])
+    px, py = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5, indexing="ij")
+    best = np.full((W, H), np.inf)
+    second = np.full((W, H), np.inf)
+    owner = np.full((W, H), -1)
+    for c, r, i in zip(centres, radii, ids, strict=True):
+        q = c - rows[0]
+        z = q @ rows[1]
+        rp = max(focal * r / math.sqrt(z * z - r * r), 0.7072)
+        e = (
+            (px - W / 2 - focal * (q @ rows[2]) / z) ** 2
+            + (py - H / 2 - focal * (q @ rows[3]) / z) ** 2
+        ) / rp**2
+        t = np.where(e <= 1.0, np.linalg.norm(q) - r * np.sqrt(np.clip(1.0 - e, 0.0, 1.0)), np.inf)
+        nearer = t < best
+        second = np.where(nearer, best, np.minimum(second, t))
+        owner = np.where(nearer, i, owner)
+        best = np.where(nearer, t, best)
+    with np.errstate(invalid="ignore"):  # no sphere there: clear as well
+        return owner, np.where(np.isinf(best), np.inf, (second - best) / best)
+
+
+@pytest.mark.parametrize("packed", [True, False])
+def test_each_pixel_shows_the_nearest_sphere(packed: bool) -> None:
+    """The sphere pass against numpy: every pixel where one impostor is nearest by a
+    clear margin shows that one, the metaball in front and the fluid slab behind it
+    (the pass skips a pixel's square root where the sphere's nearest point already
+    loses, and loops over the fluid's pids alone)."""
+    sim = Simulation(sphere_before_slab())
+    r = 0.025
+    top = painted(sim, r, packed, None, len(sim.metaballs()["R"]))[0]
+    owner, margin = nearest_sphere(sim, r)
+    clear = margin > 1e-4  # not a tie that float32 may break either way
+    assert clear.mean() > 0.5 and (owner[clear] >= sim.n_particles).any()
+    assert (owner[clear] >= 0).mean() > 0.1  # fluid and body, not just the background
+    assert np.array_equal(top[clear], owner[clear])
