@@ -159,28 +159,28 @@ class FluidModel:
         """
         ps = self.ps
         if ti.static(self.continuity):
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID:
-                    ps.drho[i] = 0.0
+            for i in range(ps.n_fluid):  # each kind over its range (Particles)
+                ps.drho[i] = 0.0
             self.grid.sweep(self._continuity_visit, True)
         else:
             self.grid.sweep(self._sum_visit, False)
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                if ti.static(self.continuity):
-                    ps.rho[i] += ps.drho[i] * dt
-                elif ti.static(self.solid_in_density):
-                    solid = self.bodies.kernel_density(i)
-                    self.solid[i] = solid
-                    ps.rho[i] += solid
-                ps.p[i] = self.pressure(ps.rho[i])
-                irho = 1.0 / ps.rho[i]
-                ps.pr[i] = ps.p[i] * irho * irho
-            if ps.kind[i] != WALL:
-                ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
+        for i in range(ps.n_fluid):
+            if ti.static(self.continuity):
+                ps.rho[i] += ps.drho[i] * dt
+            elif ti.static(self.solid_in_density):
+                solid = self.bodies.kernel_density(i)
+                self.solid[i] = solid
+                ps.rho[i] += solid
+            ps.p[i] = self.pressure(ps.rho[i])
+            irho = 1.0 / ps.rho[i]
+            ps.pr[i] = ps.p[i] * irho * irho
+            ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
+        for i in range(ps.n_fluid, ps.n):
+            if ps.kind[i] == BODY:
+                ps.vw[i] = ps.v[i]
         if ti.static(self.body_no_slip or self.body_extrapolated):
             self._extrapolate_body_state(dt)
-        for i in range(ps.n):
+        for i in range(ps.n_fluid, ps.n):
             if ps.kind[i] == WALL:
                 acc = ti.Vector.zero(ti.f32, 2 + self.dim)
                 self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
@@ -217,7 +217,7 @@ class FluidModel:
         over the step (none at dt = 0; docs/physics.md, "Coupling to the fluid"), and
         rho_b from the inverse equation of state."""
         ps = self.ps
-        for i in range(ps.n):
+        for i in range(ps.n_fluid, ps.n):
             if ps.kind[i] == BODY:
                 # the extrapolated pressure also sums rho_f r_bf W, for the rim's acceleration
                 acc = ti.Vector.zero(
@@ -369,14 +369,13 @@ class FluidModel:
         """Fluid accelerations, each fluid pair evaluated once for both ends
         (:meth:`Grid.sweep`); fluid forces on body particles."""
         ps = self.ps
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                a = self.g_vec()
-                if ti.static(self.has_kernel_bodies):
-                    a += self.bodies.kernel_accel(i)
-                ps.a[i] = a
+        for i in range(ps.n_fluid):
+            a = self.g_vec()
+            if ti.static(self.has_kernel_bodies):
+                a += self.bodies.kernel_accel(i)
+            ps.a[i] = a
         self.grid.sweep(self._force_visit, True)
-        for b in range(ps.n):
+        for b in range(ps.n_fluid, ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)
                 self.grid.for_each_neighbour(b, self._reaction_task, f, ())
@@ -390,7 +389,7 @@ class FluidModel:
         (sorted order, as ``fb``); the rest of ``fb`` is the viscous part. Valid after
         the forces, with the lists and the pressures they used."""
         ps = self.ps
-        for b in range(ps.n):
+        for b in range(ps.n_fluid, ps.n):
             if ps.kind[b] == BODY:
                 f = ti.Vector.zero(ti.f32, self.dim)
                 self.grid.for_each_neighbour(b, self._pressure_reaction_task, f, ())

@@ -25,7 +25,7 @@ import taichi as ti
 
 from ..config.schema import Scene
 from .domain import Domain
-from .particles import FLUID, Particles
+from .particles import Particles
 
 
 @ti.data_oriented
@@ -54,24 +54,22 @@ class Integrator:
         """v = (v + a dt) * damp (a half kick when called with dt/2; damp = 1 normally),
         then the sponge's damping of the whole step ``step`` about the body at ``centre``."""
         ps = self.ps
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                f = damp
-                if ti.static(self.sponge):
-                    f *= self.sponge_factor(ps.x[i][0], centre, step)
-                ps.v[i] = (ps.v[i] + ps.a[i] * dt) * f
+        for i in range(ps.n_fluid):  # the fluid's range (Particles)
+            f = damp
+            if ti.static(self.sponge):
+                f *= self.sponge_factor(ps.x[i][0], centre, step)
+            ps.v[i] = (ps.v[i] + ps.a[i] * dt) * f
 
     @ti.func
     def kick_drift(self, dt):
         """Steps 1 and 2: half kick, drift, then the domain faces."""
         ps = self.ps
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                v = ps.v[i] + ps.a[i] * (0.5 * dt)
-                u = v  # the velocity the particle drifts with
-                if ti.static(self.transport):  # Adami et al. 2013: u~ = u + dt/2 a_b
-                    u = v + self.transport_a[ps.pid[i]] * (0.5 * dt)
-                x = ps.x[i] + u * dt
-                x, v = self.domain.reflect(self.domain.wrap(x), v, 0.0)
-                ps.x[i] = x
-                ps.v[i] = v
+        for i in range(ps.n_fluid):
+            v = ps.v[i] + ps.a[i] * (0.5 * dt)
+            u = v  # the velocity the particle drifts with
+            if ti.static(self.transport):  # Adami et al. 2013: u~ = u + dt/2 a_b
+                u = v + self.transport_a[ps.pid[i]] * (0.5 * dt)
+            x = ps.x[i] + u * dt
+            x, v = self.domain.reflect(self.domain.wrap(x), v, 0.0)
+            ps.x[i] = x
+            ps.v[i] = v

@@ -19,8 +19,17 @@ __all__ = ["BODY", "FLUID", "WALL", "Particles"]
 class Particles:
     """Fields for ``n`` particles in ``dim`` dimensions (SI units)."""
 
-    def __init__(self, n: int, dim: int) -> None:
+    def __init__(self, n: int, dim: int, n_fluid: int | None = None) -> None:
+        """``n_fluid``: how many of the n are fluid, for the physics' loops (a grid
+        alone, as the neighbour tests build one, needs none)."""
         self.n, self.dim = n, dim
+        # The sorted order holds the fluid at [0, n_fluid) and the walls and boundary
+        # particles after it: the layout puts them so and every sort keeps them so
+        # (fluid is the sort's first layer). A loop over one kind runs over its range,
+        # since Taichi gives each CPU thread one block of a range: over all n, one
+        # block held the fluid and the other mostly walls (the 3D dam break's walls
+        # outnumber its fluid).
+        self.n_fluid = n_fluid
         # --- dynamic state, reordered by cell every step
         self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
         self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s

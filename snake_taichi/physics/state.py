@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..setup.kinds import FLUID
 from .diagnostics import stats_from
 from .readout import FieldBlock
 
@@ -60,6 +61,10 @@ def set_state(sim: Any, data: Mapping[str, np.ndarray]) -> None:
     """Restore what :func:`get_state` returned (raises ValueError for another scene)."""
     if data["ps_x"].shape != sim.ps.x.shape + (sim.dim,):
         raise ValueError("the state does not match this scene's particle count")
+    fluid = np.asarray(data["ps_kind"]) == FLUID
+    if fluid.sum() != sim.n_fluid or not fluid[: sim.n_fluid].all():
+        # the physics' loops run over each kind's range of the sorted order (Particles)
+        raise ValueError("the state's particles are not in the solver's order (fluid first)")
     particles, bodies = blocks(sim)
     # the saved order is sorted by the writer's cells: the lists are restored only
     # into the same cells (not, say, from the API with another neighbour skin)

@@ -21,7 +21,7 @@ from ..config.derived import Derived
 from ..config.schema import Scene
 from .kernels import Kernel
 from .neighbours import Grid
-from .particles import FLUID, Particles
+from .particles import Particles
 
 
 @ti.data_oriented
@@ -49,8 +49,7 @@ class TransportVelocity:
         """a_b of each fluid particle at the current positions and densities, over its
         fluid and wall neighbours (config/checks.py keeps metaballs out)."""
         ps = self.ps
-        for i in range(ps.n):
-            if ps.kind[i] == FLUID:
-                a = ti.Vector.zero(ti.f32, self.dim)
-                self.grid.for_each_neighbour(i, self._task, a, ("rho",))
-                self.a[ps.pid[i]] = a
+        for i in range(ps.n_fluid):  # the fluid's range (Particles)
+            a = ti.Vector.zero(ti.f32, self.dim)
+            self.grid.for_each_neighbour(i, self._task, a, ("rho",))
+            self.a[ps.pid[i]] = a

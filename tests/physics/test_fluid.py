@@ -232,6 +232,23 @@ def test_copy_by_pid_gives_the_numpy_views_after_reordering() -> None:
         sim.copy_by_pid("kind", ti.field(ti.i32, n))
 
 
+def test_each_kind_keeps_its_range_of_the_sorted_order() -> None:
+    # the physics' loops over one kind run over its range of the sorted order, the
+    # fluid first, then the walls and boundary particles (Particles): every rebuild must
+    # keep it so, and a state that breaks it must not load
+    sim = Simulation(preset("sea_snake", fluid__spacing=0.04))
+    sim.advance(0.2)
+    kind = sim.ps.kind.to_numpy()
+    assert sim.rebuilds > 1 and sim.n_body_particles
+    assert (kind[: sim.n_fluid] == FLUID).all() and not (kind[sim.n_fluid :] == FLUID).any()
+    state = sim.get_state()
+    swapped = state["ps_kind"].copy()
+    swapped[[0, -1]] = swapped[[-1, 0]]  # a body particle first, a fluid one last
+    with pytest.raises(ValueError, match="order"):
+        sim.set_state(dict(state, ps_kind=swapped))
+    sim.set_state(state)  # the state as saved still loads
+
+
 def pair_sums(scene, once: bool, seed: int = 7, staged: bool = True) -> dict[str, np.ndarray]:
     """Density rates, densities and accelerations of ``scene`` from a disturbed state,
     with the CPU passes evaluating each fluid pair once (``once``) or from both ends;

@@ -26,7 +26,7 @@ class Coupling:
         fraction of the link and distance from its axis as the link stretches and turns.
         """
         ps = self.ps
-        for i in range(ps.n):
+        for i in range(ps.n_fluid, ps.n):  # after the fluid (Particles)
             if ps.kind[i] == BODY:
                 pid = ps.pid[i]
                 k = ps.owner[pid]
@@ -68,7 +68,7 @@ class Coupling:
         rebuilds the cells still find every partner within the support (``Grid.walk``);
         a rebuild's new cells are right for a body moved by hand too."""
         ps = self.ps
-        for b in range(ps.n):
+        for b in range(ps.n_fluid, ps.n):
             if ps.kind[b] == BODY:
                 k = self._metaball_of(ps.pid[b])
                 if self.skinned[k] == 1:

@@ -12,8 +12,6 @@ same whatever the thread count.
 
 import taichi as ti
 
-from ...setup.kinds import FLUID
-
 STRIPE_SLABS = 2  # cell slabs (along the last axis) per stripe of a pair sweep
 
 
@@ -87,17 +85,16 @@ class PairSweep:
                             for i in range(self.stripe_start(s), self.stripe_start(s + 1)):
                                 if not self.walks_pairs(i):
                                     visit(i, OWNED)
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID and not self.walks_pairs(i):
+            for i in range(ps.n_fluid):  # the fluid's range (Particles)
+                if not self.walks_pairs(i):
                     visit(i, OTHERS)
             ti.loop_config(serialize=True)
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID and self.walks_pairs(i):
+            for i in range(ps.n_fluid):
+                if self.walks_pairs(i):
                     visit(i, WALKED)
         else:
-            for i in range(ps.n):
-                if ps.kind[i] == FLUID:
-                    visit(i, WHOLE)
+            for i in range(ps.n_fluid):
+                visit(i, WHOLE)
 
     @ti.func
     def walks_pairs(self, i):
