@@ -20,8 +20,8 @@ class Particles:
     """Fields for ``n`` particles in ``dim`` dimensions (SI units)."""
 
     def __init__(self, n: int, dim: int, n_fluid: int | None = None) -> None:
-        """``n_fluid``: how many of the n are fluid, for the physics' loops (a grid
-        alone, as the neighbour tests build one, needs none)."""
+        """``n_fluid``: how many of the n are fluid (all, as the fields' zero kinds say,
+        unless told)."""
         self.n, self.dim = n, dim
         # The sorted order holds the fluid at [0, n_fluid) and the walls and boundary
         # particles after it: the layout puts them so and every sort keeps them so
@@ -29,7 +29,7 @@ class Particles:
         # since Taichi gives each CPU thread one block of a range: over all n, one
         # block held the fluid and the other mostly walls (the 3D dam break's walls
         # outnumber its fluid).
-        self.n_fluid = n_fluid
+        self.n_fluid = n if n_fluid is None else n_fluid
         # --- dynamic state, reordered by cell every step
         self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
         self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s

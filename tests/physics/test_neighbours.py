@@ -227,7 +227,7 @@ def test_lists_split_fluid_from_walls_and_boundaries(cap: int) -> None:
     kind = rng.choice([FLUID, WALL, BODY], size=len(x), p=[0.6, 0.2, 0.2]).astype(np.int32)
     support = 0.07
     backend.init("cpu")
-    ps = Particles(len(x), 2)
+    ps = Particles(len(x), 2, int((kind == FLUID).sum()))
     ps.x.from_numpy(x.astype(np.float32))
     ps.pid.from_numpy(np.arange(len(x), dtype=np.int32))
     ps.kind.from_numpy(kind)

@@ -16,8 +16,6 @@ branch, which LLVM vectorises.
 
 import taichi as ti
 
-from ...setup.kinds import FLUID
-
 MOVED_BLOCK = 1024  # particles per block of the displacement reduction
 
 
@@ -61,25 +59,33 @@ class VerletLists:
         if ti.static(self.seam):
             for i in range(ps.n):
                 self.slab[i] = self.cell_of(x[i])[self.dim - 1]
-        for i in range(ps.n):
+        # the fluid's range, then the rest's (Particles): one loop over all n gave one
+        # thread the fluid's long lists and the other the walls' short ones
+        for i in range(ps.n_fluid):
             xi = x[i]
             ci = self.cell_of(xi)
             base = i * self.stride
-            nf, nb, own = 0, 0, 0
-            if ps.kind[i] == FLUID:
-                if ti.static(self.pairs_once):
-                    own, nf = self._collect_owned_first(x, xi, ci, base, i)
-                else:
-                    nf = self._collect(x, xi, ci, base, 0)
-                nb = self._collect(x, xi, ci, base, 1)
+            nf, own = 0, 0
+            if ti.static(self.pairs_once):
+                own, nf = self._collect_owned_first(x, xi, ci, base, i)
             else:
                 nf = self._collect(x, xi, ci, base, 0)
-            self.n_nbr[i] = nf
-            self.n_other[i] = nb
-            self.n_own[i] = own
-            self.x_ref[i] = xi
-            if nf + nb > self.cap:
-                ti.atomic_add(self.overflowed[None], 1)
+            self._close_list(i, xi, nf, self._collect(x, xi, ci, base, 1), own)
+        for i in range(ps.n_fluid, ps.n):
+            xi = x[i]
+            nf = self._collect(x, xi, self.cell_of(xi), i * self.stride, 0)
+            self._close_list(i, xi, nf, 0, 0)
+
+    @ti.func
+    def _close_list(self, i, xi, nf, nb, own):
+        """Record i's list: its fluid, other and owned entries, where it was built, and
+        whether it overflowed."""
+        self.n_nbr[i] = nf
+        self.n_other[i] = nb
+        self.n_own[i] = own
+        self.x_ref[i] = xi
+        if nf + nb > self.cap:
+            ti.atomic_add(self.overflowed[None], 1)
 
     @ti.func
     def _collect(self, x: ti.template(), xi, ci, base, layer: ti.template()) -> ti.i32:
