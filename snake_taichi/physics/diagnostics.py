@@ -18,11 +18,11 @@ from ..config.derived import Derived
 from ..config.schema import Scene
 from ..errors import SimulationError
 from ..setup.kinds import FLUID, WALL
+from .blocks import reduce_blocks
 
 # indices into the per-step statistics
 S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT, S_STRETCH, S_RHOMAX = range(7)
 N_STATS = 7
-STATS_BLOCK = 1024  # particles per block of the health-number reduction
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,7 @@ class Health:
         # one vector, so that reading it back is one host access (to_numpy: a kernel launch)
         self._stats = ti.Vector.field(N_STATS, ti.f32, ())
         self._stretch = ti.field(ti.f32, ())
+        self._blocks = reduce_blocks(ps.n)  # (count, size) of measure's blocks
 
     def read(self) -> StepStats:
         """The numbers of the last :meth:`measure` (one host access)."""
@@ -66,14 +67,17 @@ class Health:
     def measure(self):
         """Per-step health numbers into ``_stats`` (max speed, accel, density error...).
 
-        Reduced per block of STATS_BLOCK particles in registers, then one atomic per
-        block and statistic (per-particle atomics on 7 shared words contend across threads).
+        Reduced per block of particles in registers, then one atomic per block and
+        statistic (per-particle atomics on 7 shared words contend across threads); the
+        blocks span the CPU threads (``blocks.reduce_blocks``), and maxima and counts
+        do not depend on the grouping.
         """
         ps = self.ps
+        count, size = ti.static(self._blocks)
         self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
-        for blk in range((ps.n + STATS_BLOCK - 1) // STATS_BLOCK):
+        for blk in range(count):
             vmax, amax, dens, rhomax, bad, out = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-            for i in range(blk * STATS_BLOCK, ti.min((blk + 1) * STATS_BLOCK, ps.n)):
+            for i in range(blk * size, ti.min((blk + 1) * size, ps.n)):
                 if ps.kind[i] != WALL:
                     v, a = ps.v[i], ps.a[i]
                     finite = True

@@ -172,15 +172,18 @@ class Actuation:
     @ti.func
     def _actuate(self, t):
         """Fa (force mode) and the joints' rest angles (curvature mode) at time t."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             self.Fa[k] = self._gait(k, t)
             if self.curving[k] == 1:
                 self.bend0[k] = self._rest_angle(k, t)
                 if ti.static(self.dim == 3):
                     self.pitch0[k] = self._pitch_angle(k)
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             if self.internal[k] == 1 and k == self.first[k]:
                 self._chain_net(k)
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             if self.internal[k] == 1:
                 h = self.first[k]

@@ -18,6 +18,7 @@ from ...setup.chain import Chain
 from ...setup.kernel_shapes import surface_kernel
 from ...setup.layout import Layout
 from ...setup.metaballs import metaball_columns
+from ..blocks import serial_loop
 from ..domain import Domain
 from ..kernels import Kernel
 from ..particles import Particles
@@ -43,6 +44,9 @@ class Bodies(Coupling, Actuation, Mechanics, Prescribed):
         chains = layout.chains
         self.dim, self.ps, self.kernel, self.domain = der.dim, ps, kernel, domain
         self.n = max(sum(len(c.radii) for c in chains), 1)
+        # loops over the metaballs run serially where Taichi would give one thread all
+        # of them anyway, without waking the others (physics/blocks.py)
+        self.serial = serial_loop(self.n)
         self.active = bool(chains)
         self.h, self.rho0, self.c0 = der.h, der.rho0, der.c0
         self.alpha, self.nu, self.eta2 = scene.sph.alpha, der.nu, 0.01 * der.h * der.h

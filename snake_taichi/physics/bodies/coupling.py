@@ -247,6 +247,7 @@ class Coupling:
         """Each metaball's force and torque from its particles' forces ``fb_of`` and
         its share of its links' skin (boundary mode), or its partial sums (kernel)."""
         ps = self.ps
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             f = ti.Vector.zero(ti.f32, self.dim)
             tau = self.spin_zero()

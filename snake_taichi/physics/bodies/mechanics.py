@@ -26,6 +26,7 @@ class Mechanics:
     def kick(self, dt):
         """Half kick: V += F/M dt, omega += tau/I dt (towed metaballs keep their motion;
         a prescribed chain kicks its centre and angular momentum)."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             free = 1
             if ti.static(self.has_towed):
@@ -46,6 +47,7 @@ class Mechanics:
     def drift(self, dt, t):
         """Drift the centres and angles to time t; reflecting walls act on each disc's
         rim. A towed metaball is put where its prescribed motion has it at t."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             x, v = self.domain.reflect(self.X[k] + self.V[k] * dt, self.V[k], self.R[k])
             if ti.static(self.has_towed):
@@ -55,9 +57,11 @@ class Mechanics:
             self.V[k] = v
             self.phi[k] = self.turn(self.phi[k], self.omega[k], dt)
         if ti.static(self.has_prescribed):  # placed on their shape, walls or not
+            ti.loop_config(serialize=self.serial)
             for k in range(self.n):
                 if self.prescribed[k] == 1 and k == self.first[k]:
                     self._prescribed_drift(k, dt, t)
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             if self.heading_gain[k] > 0.0 and k == self.first[k]:
                 if t >= self.hold_next[k]:
@@ -218,6 +222,7 @@ class Mechanics:
     @ti.func
     def _total_forces(self):
         """F: fluid, actuation, bending, gravity, springs, contact and wall penalties."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             bend = ti.Vector.zero(ti.f32, self.dim)
             for j in range(ti.max(self.first[k], k - 1), ti.min(self.last[k], k + 1) + 1):
@@ -233,6 +238,7 @@ class Mechanics:
             f = self._contact(k, f)
             self.F[k] = self._wall_penalty(k, f)
         if ti.static(self.dim == 3):
+            ti.loop_config(serialize=self.serial)
             for k in range(self.n):
                 t = ti.Vector.zero(ti.f32, 3)
                 if self.next[k] >= 0:
@@ -278,6 +284,7 @@ class Mechanics:
     @ti.func
     def max_stretch(self, out: ti.template()):
         """Largest |d - L0| / L0 over the chain links, into the 0-d field ``out``."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             if self.next[k] >= 0:
                 d = (self.X[self.next[k]] - self.X[k]).norm()

@@ -118,6 +118,7 @@ class Prescribed:
         """Each prescribed chain at rest in the frame of its straight start: the centre
         of mass of the metaballs, the frame along the tail-to-head direction (3D: the
         identity, the shape being built on the starting axes)."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             if self.prescribed[k] == 1 and k == self.first[k]:
                 c, m = ti.Vector.zero(ti.f32, self.dim), 0.0

@@ -16,8 +16,6 @@ branch, which LLVM vectorises.
 
 import taichi as ti
 
-MOVED_BLOCK = 1024  # particles per block of the displacement reduction
-
 
 class VerletLists:
     """Mixin of :class:`~snake_taichi.physics.neighbours.grid.Grid`: lists."""
@@ -152,10 +150,11 @@ class VerletLists:
     def displacement_stage(self):
         """``moved``: the largest displacement of any particle since the last rebuild."""
         ps = self.ps
+        count, size = ti.static(self.moved_blocks)  # blocks that span the threads
         self.moved[None] = 0.0
-        for blk in range((ps.n + MOVED_BLOCK - 1) // MOVED_BLOCK):
+        for blk in range(count):
             d2 = 0.0
-            for i in range(blk * MOVED_BLOCK, ti.min((blk + 1) * MOVED_BLOCK, ps.n)):
+            for i in range(blk * size, ti.min((blk + 1) * size, ps.n)):
                 d2 = ti.max(d2, self.box.nearest_image(ps.x[i] - self.x_ref[i]).norm_sqr())
             ti.atomic_max(self.moved[None], ti.sqrt(d2))
 
