@@ -12,13 +12,9 @@ same whatever the thread count.
 
 import taichi as ti
 
+from ..blocks import CPU_CHUNK
+
 STRIPE_SLABS = 2  # cell slabs (along the last axis) per stripe of a pair sweep
-
-
-# Taichi 1.7 runs a CPU range-for as one block of max(512, n / threads) consecutive
-# iterations per thread (make_cpu_multithreaded_range_for): a loop over threads * 512
-# iterations gives each thread its own 512
-CPU_CHUNK = 512
 
 
 # staged (CPU) passes evaluate each fluid pair once (Grid.sweep); False: from both ends,
@@ -77,6 +73,7 @@ class PairSweep:
             workers = self.threads
             for phase in ti.static(range(min(2, self.n_stripes))):
                 count = (self.n_stripes - phase + 1) // 2  # stripes in this phase
+                # one block of CPU_CHUNK iterations a thread (physics/blocks.py)
                 for q in range(workers * CPU_CHUNK):
                     if q % CPU_CHUNK == 0:  # worker w: every workers-th stripe from its w-th
                         w = q // CPU_CHUNK
