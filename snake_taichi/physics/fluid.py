@@ -175,22 +175,24 @@ class FluidModel:
             irho = 1.0 / ps.rho[i]
             ps.pr[i] = ps.p[i] * irho * irho
             ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
-        for i in range(ps.n_fluid, ps.n):
-            if ps.kind[i] == BODY:
-                ps.vw[i] = ps.v[i]
-        if ti.static(self.body_no_slip or self.body_extrapolated):
-            self._extrapolate_body_state(dt)
-        for i in range(ps.n_fluid, ps.n):
-            if ps.kind[i] == WALL:
-                acc = ti.Vector.zero(ti.f32, 2 + self.dim)
-                self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
-                p, vw = 0.0, ti.Vector.zero(ti.f32, self.dim)
-                if acc[1] > 0.0:
-                    p = acc[0] / acc[1]
-                    for a in ti.static(range(self.dim)):
-                        vw[a] = -acc[2 + a] / acc[1]  # 2 v_wall - v_fluid, v_wall = 0
-                self._store_pressure(i, p)
-                ps.vw[i] = vw
+        if ti.static(ps.n_body):  # a loop over a kind the scene lacks: left out
+            for i in range(ps.n_fluid, ps.n):
+                if ps.kind[i] == BODY:
+                    ps.vw[i] = ps.v[i]
+            if ti.static(self.body_no_slip or self.body_extrapolated):
+                self._extrapolate_body_state(dt)
+        if ti.static(ps.n_wall):
+            for i in range(ps.n_fluid, ps.n):
+                if ps.kind[i] == WALL:
+                    acc = ti.Vector.zero(ti.f32, 2 + self.dim)
+                    self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
+                    p, vw = 0.0, ti.Vector.zero(ti.f32, self.dim)
+                    if acc[1] > 0.0:
+                        p = acc[0] / acc[1]
+                        for a in ti.static(range(self.dim)):
+                            vw[a] = -acc[2 + a] / acc[1]  # 2 v_wall - v_fluid, v_wall = 0
+                    self._store_pressure(i, p)
+                    ps.vw[i] = vw
 
     @ti.func
     def _store_pressure(self, i, p_extrapolated):
@@ -375,11 +377,12 @@ class FluidModel:
                 a += self.bodies.kernel_accel(i)
             ps.a[i] = a
         self.grid.sweep(self._force_visit, True)
-        for b in range(ps.n_fluid, ps.n):
-            if ps.kind[b] == BODY:
-                f = ti.Vector.zero(ti.f32, self.dim)
-                self.grid.for_each_neighbour(b, self._reaction_task, f, ())
-                ps.fb[b] = f
+        if ti.static(ps.n_body):
+            for b in range(ps.n_fluid, ps.n):
+                if ps.kind[b] == BODY:
+                    f = ti.Vector.zero(ti.f32, self.dim)
+                    self.grid.for_each_neighbour(b, self._reaction_task, f, ())
+                    ps.fb[b] = f
         if ti.static(self.transport.enabled):
             self.transport.accelerate()
 

@@ -64,7 +64,7 @@ class Simulation:
         self.n_fluid = layout.count(FLUID)
         self.n_wall = layout.count(WALL)
         self.n_body_particles = layout.count(BODY)
-        self.ps = Particles(layout.n, self.dim, self.n_fluid)
+        self.ps = Particles(layout.n, self.dim, self.n_fluid, self.n_wall, self.n_body_particles)
         self.ps.load(layout)
         self.kernel = Kernel(scene.sph.kernel, self.dim, self.der.h)
         self.domain = Domain(scene)

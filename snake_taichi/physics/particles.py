@@ -19,9 +19,12 @@ __all__ = ["BODY", "FLUID", "WALL", "Particles"]
 class Particles:
     """Fields for ``n`` particles in ``dim`` dimensions (SI units)."""
 
-    def __init__(self, n: int, dim: int, n_fluid: int | None = None) -> None:
-        """``n_fluid``: how many of the n are fluid (all, as the fields' zero kinds say,
-        unless told)."""
+    def __init__(
+        self, n: int, dim: int, n_fluid: int | None = None, n_wall: int = 0, n_body: int = 0
+    ) -> None:
+        """``n_fluid``, ``n_wall``, ``n_body``: how many of the n are of each kind (all
+        fluid, as the fields' zero kinds say, unless told); a loop over a kind that
+        the scene lacks is left out."""
         self.n, self.dim = n, dim
         # The sorted order holds the fluid at [0, n_fluid) and the walls and boundary
         # particles after it: the layout puts them so and every sort keeps them so
@@ -30,6 +33,7 @@ class Particles:
         # block held the fluid and the other mostly walls (the 3D dam break's walls
         # outnumber its fluid).
         self.n_fluid = n if n_fluid is None else n_fluid
+        self.n_wall, self.n_body = n_wall, n_body
         # --- dynamic state, reordered by cell every step
         self.x = ti.Vector.field(dim, ti.f32, n)  # position, m
         self.v = ti.Vector.field(dim, ti.f32, n)  # velocity, m/s
