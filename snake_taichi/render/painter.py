@@ -97,6 +97,13 @@ def colour_range(sim: Simulation) -> tuple[float, float]:
     return -4.0 * w, 4.0 * w
 
 
+@ti.func
+def colormap_at(lut: ti.template(), n_lut: ti.template(), lo, hi, q):
+    """The colormap ``lut`` (``n_lut`` colours) at q on the scale [lo, hi], clamped."""
+    s = ti.math.clamp((q - lo) / (hi - lo), 0.0, 1.0)
+    return lut[ti.cast(s * (n_lut - 1), ti.i32)]
+
+
 @ti.data_oriented
 class Painter:
     """Taichi kernels that paint a frame: particle discs, walls and the metaball snake.
@@ -167,8 +174,7 @@ class Painter:
                     q = self.v[i].norm()
                 else:
                     q = self.q[i]
-                s = ti.math.clamp((q - self.lo) / (self.hi - self.lo), 0.0, 1.0)
-                c = self.lut[ti.cast(s * (self.n_lut - 1), ti.i32)]
+                c = colormap_at(self.lut, self.n_lut, self.lo, self.hi, q)
             self.col[i] = c
 
     @ti.kernel

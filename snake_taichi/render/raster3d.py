@@ -32,7 +32,7 @@ import taichi as ti
 
 from ..physics.model import Simulation
 from ..setup.kinds import FLUID
-from .painter import BACKGROUND, SNAKE_COLOUR, colormap_table, colour_range
+from .painter import BACKGROUND, SNAKE_COLOUR, colormap_at, colormap_table, colour_range
 
 BODY_COLOUR = tuple(SNAKE_COLOUR.tolist())  # the 2D frames' snake colour, as a constant
 AMBIENT = 0.35
@@ -333,8 +333,7 @@ class Raster3D:
     @ti.func
     def _fluid_colour(self, i):
         """The colormap at particle i's speed."""
-        s = ti.math.clamp((self.v[i].norm() - self.lo) / (self.hi - self.lo), 0.0, 1.0)
-        return self.lut[ti.cast(s * (self.n_lut - 1), ti.i32)]
+        return colormap_at(self.lut, self.n_lut, self.lo, self.hi, self.v[i].norm())
 
     @ti.kernel
     def shade(self, verts: ti.template(), normals: ti.template(), index: ti.template()):
