@@ -11,6 +11,7 @@ from test_render3d import sphere_before_slab
 from snake_taichi.physics.model import Simulation
 from snake_taichi.render.body_mesh import BodyMesh, has_marching_cubes
 from snake_taichi.render.raster3d import Raster3D, camera_basis
+from snake_taichi.setup.kinds import FLUID
 
 W, H, FOV = 160, 120, 30.0
 EYE, LOOK = (0.5, 0.5, 3.0), (0.5, 0.5, 0.5)
@@ -123,7 +124,7 @@ def nearest_sphere(sim: Simulation, radius: float) -> tuple[np.ndarray, np.ndarr
     impostor lies nearest there (fluid particles by pid, then the metaballs), and the
     relative gap to the next nearest (inf where none is), in float64."""
     rows, focal = camera_basis(EYE, LOOK, (0.0, 1.0, 0.0), FOV, H)
-    fluid = np.flatnonzero(sim.kinds() == 0)
+    fluid = np.flatnonzero(sim.kinds() == FLUID)
     mb = sim.metaballs()
     centres = np.concatenate([sim.positions()[fluid], mb["X"]])
     radii = np.concatenate([np.full(len(fluid), radius), mb["R"]])
