@@ -76,12 +76,10 @@ class Raster3D:
         n = max(self.n, 1)
         self.x = ti.Vector.field(3, ti.f32, n)  # positions by pid, m
         self.v = ti.Vector.field(3, ti.f32, n)  # velocities by pid, m/s
-        self.kind = ti.field(ti.i32, n)
-        kinds = sim.kinds().astype(np.int32)
-        self.kind.from_numpy(kinds)  # a particle's kind never changes
-        # the fluid's pids, the only particles drawn: the sphere pass loops over these
-        # alone, so that its blocks of the range (one a thread) hold fluid, not walls
-        fluid = np.flatnonzero(kinds == FLUID).astype(np.int32)
+        # the fluid's pids, the only particles drawn (a particle's kind never changes):
+        # the sphere pass loops over these alone, so that its blocks of the range (one
+        # a thread) hold fluid, not walls
+        fluid = np.flatnonzero(sim.kinds() == FLUID).astype(np.int32)
         self.n_fluid = len(fluid)
         self.fluid_ids = ti.field(ti.i32, max(self.n_fluid, 1))
         if self.n_fluid:
@@ -155,13 +153,13 @@ class Raster3D:
 
     @ti.func
     def _sphere(self, i):
-        """Centre, radius and whether sphere i is drawn."""
+        """Centre, radius and whether sphere i (a fluid pid, or n + a metaball) is drawn."""
         c = ti.Vector([0.0, 0.0, 0.0])
         r, shown = 0.0, 1
         if i < self.n:
             c, r = self.x[i], self.radius
             lo, hi = self.cam[5][1], self.cam[5][2]
-            if self.kind[i] != FLUID or c[2] < lo or c[2] > hi:
+            if c[2] < lo or c[2] > hi:  # i is a fluid particle (fluid_ids)
                 shown = 0
         else:
             c, r = self.ball_x[i - self.n], self.ball_r[i - self.n]
@@ -204,18 +202,15 @@ class Raster3D:
     def _keep(self, px, py, t, i, second: ti.template()):
         """One hit t of primitive i at pixel (px, py): the nearest distance in the
         first pass, the owner in the second."""
-        if t > NEAR:
+        # a plain read first (_may_keep): most hits lie behind the pixel's nearest so
+        # far, and skipping their atomics leaves the minimum as it would be
+        if t > NEAR and self._may_keep(px, py, t, i, second):
             key = ti.bit_cast(ti.cast(t, ti.f32), ti.i32)
-            # a plain read first: most hits lie behind the pixel's nearest so far, and
-            # skipping their atomics leaves the minimum as it would be
             if ti.static(self.packed):
-                packed = self._packed(key, i)
-                if packed < self.packed_key[px, py]:
-                    ti.atomic_min(self.packed_key[px, py], packed)
+                ti.atomic_min(self.packed_key[px, py], self._packed(key, i))
             elif ti.static(not second):
-                if key < self.depth[px, py]:
-                    ti.atomic_min(self.depth[px, py], key)
-            elif key <= self.depth[px, py] + SLACK:
+                ti.atomic_min(self.depth[px, py], key)
+            else:
                 ti.atomic_max(self.top[px, py], i)
 
     @ti.func
@@ -226,8 +221,9 @@ class Raster3D:
     @ti.func
     def _may_keep(self, px, py, lo, i, second: ti.template()):
         """Whether a hit of primitive i at pixel (px, py) at distance lo or beyond could
-        pass :meth:`_keep`'s test: a sphere's hits are at dist - r sqrt(1 - e) >= lo when lo
-        is at most dist - r, and where this says no, ``_keep`` would keep none."""
+        be kept there: :meth:`_keep`'s test for a hit at lo. A sphere's hits are at
+        dist - r sqrt(1 - e) >= lo when lo is at most dist - r, so where this says no
+        for lo, ``_keep`` would keep none of them."""
         key = ti.bit_cast(ti.cast(lo, ti.f32), ti.i32)
         may = True
         if ti.static(self.packed):
