@@ -234,14 +234,15 @@ class Simulation:
         """(N,) pressures, Pa."""
         return self.ps.numpy_by_pid("p")
 
-    def copy_by_pid(self, name: str, target) -> None:
+    def copy_by_pid(self, name: str, target, fluid_only: bool = False) -> None:
         """Particle field ``name`` (``x``, ``v``, ``rho`` or ``p``) into ``target``, a
         Taichi field of shape (N,) and its type, in original-id order: what
         :meth:`positions` and its kin give, without a trip through numpy (a renderer's
-        read of every frame)."""
+        read of every frame). ``fluid_only``: the fluid particles' entries alone, the
+        others' left as they were (a 3D frame draws the fluid only)."""
         if name not in ("x", "v", "rho", "p"):
             raise ValueError(f"copy_by_pid: {name!r} is not one of x, v, rho, p")
-        self.ps.copy_by_pid(name, target)
+        self.ps.copy_by_pid(name, target, fluid_only)
 
     def kinds(self) -> np.ndarray:
         """(N,) particle kinds: 0 fluid, 1 wall, 2 metaball boundary."""

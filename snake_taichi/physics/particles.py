@@ -150,14 +150,16 @@ class Particles:
             self._scalar_by_pid(field, out)
         return out
 
-    def copy_by_pid(self, name: str, target) -> None:
+    def copy_by_pid(self, name: str, target, fluid_only: bool = False) -> None:
         """Field ``name`` into ``target``, a Taichi field of its shape and type, in
-        original-id order: :meth:`numpy_by_pid` without leaving Taichi."""
-        self._copy_by_pid(getattr(self, name), target)
+        original-id order: :meth:`numpy_by_pid` without leaving Taichi. ``fluid_only``:
+        the fluid's entries alone (its range of the sorted order), the rest of
+        ``target`` left as it was."""
+        self._copy_by_pid(getattr(self, name), target, self.n_fluid if fluid_only else self.n)
 
     @ti.kernel
-    def _copy_by_pid(self, field: ti.template(), target: ti.template()):
-        for i in range(self.n):
+    def _copy_by_pid(self, field: ti.template(), target: ti.template(), count: ti.i32):
+        for i in range(count):
             target[self.pid[i]] = field[i]
 
     @ti.kernel

@@ -8,7 +8,8 @@ numbers and the command are in bench/README.md).
 
 Per frame, on a pinhole camera (position, look-at, up, vertical field of view, as
 GGUI's ``Camera`` takes them):
-1. ``clear``: every pixel's depth key to the farthest and its owner to none;
+1. ``clear``: every pixel's depth key to the farthest and its owner to none (on the
+   one-pass path only before the first frame: ``shade`` clears each key it reads);
 2. ``spheres`` and ``triangles``: each primitive's pixels with the distance from the
    camera to its surface there. A sphere is an impostor, its projected disc at the
    depth of a sphere of its radius behind each pixel; a triangle is hit by each
@@ -110,6 +111,7 @@ class Raster3D:
         self.image = ti.Vector.field(4, ti.u8, (width, height))
         self.no_verts = ti.Vector.field(3, ti.f32, 3)  # the shade kernel's mesh without one
         self.no_index = ti.field(ti.i32, 3)
+        self.dirty = True  # the depth keys need a clear before the next paint
 
     def set_camera(self, position, lookat, up, fov: float) -> None:
         """Aim the pinhole camera (for the next ``load``); the light sits 1 m above it,
@@ -123,8 +125,8 @@ class Raster3D:
         """The state to draw: the particles by pid through ``sim``'s public API, the
         metaballs at ``centres`` (shifted into view), the fluid within ``slab`` = (z_lo,
         z_hi), and the camera as ``set_camera`` aimed it."""
-        sim.copy_by_pid("x", self.x)
-        sim.copy_by_pid("v", self.v)
+        sim.copy_by_pid("x", self.x, fluid_only=True)  # the walls are not drawn
+        sim.copy_by_pid("v", self.v, fluid_only=True)
         if len(radii):
             self.ball_x.from_numpy(np.asarray(centres, np.float32))
             self.ball_r.from_numpy(np.asarray(radii, np.float32))
@@ -252,13 +254,19 @@ class Raster3D:
                 self.depth[px, py] = FAR_KEY
             self.top[px, py] = -1
 
-    @ti.kernel
-    def unpack(self):
-        """The packed path's owner of each pixel into ``top``."""
-        for px, py in self.top:
-            id = TOP_ID - ti.cast(self.packed_key[px, py] & TOP_ID, ti.i32)
-            if self.packed_key[px, py] >> 32 < FAR_KEY:
-                self.top[px, py] = id
+    @ti.func
+    def _owner(self, px, py):
+        """Pixel (px, py)'s owner, -1 for none, into ``top``; the packed path reads it
+        from its key and clears the key for the next frame (``shade``'s pass over the
+        image does what a clear and an unpack pass did, 2.4 ms on the 100k dam break)."""
+        if ti.static(self.packed):
+            key = self.packed_key[px, py]
+            i = -1
+            if key >> 32 < FAR_KEY:
+                i = TOP_ID - ti.cast(key & TOP_ID, ti.i32)
+            self.top[px, py] = i
+            self.packed_key[px, py] = ti.cast(FAR_KEY, ti.i64) << 32
+        return self.top[px, py]
 
     @ti.kernel
     def spheres(self, n_balls: ti.i32, back: ti.i32, second: ti.template()):
@@ -333,10 +341,10 @@ class Raster3D:
 
     @ti.kernel
     def shade(self, verts: ti.template(), normals: ti.template(), index: ti.template()):
-        """``image``: each pixel's owner, lit, or the background."""
+        """``image``: each pixel's owner, lit, or the background; ``top``: the owners."""
         base = self.n + self.n_balls
         for px, py in self.image:
-            i = self.top[px, py]
+            i = self._owner(px, py)
             rgb = ti.Vector(BACKGROUND)
             if i >= 0:
                 if i < base:
@@ -361,7 +369,9 @@ class Raster3D:
     def paint(self, mesh=None, n_balls: int = 0) -> None:
         """Paint ``image``: the particles, the first ``n_balls`` metaballs as spheres,
         and ``mesh`` (a ``BodyMesh`` with triangles, or None)."""
-        self.clear()
+        if self.dirty or not self.packed:
+            self.clear()
+        self.dirty = True  # until shade has cleared the packed keys again
         tris = mesh.n_indices // 3 if mesh is not None else 0
         # the particles' ids follow the setup's lattices, z fastest: each column drawn
         # from the camera's side first, most hits fail the plain read before their
@@ -371,9 +381,8 @@ class Raster3D:
             self.spheres(n_balls, back, second)
             if tris:
                 self.triangles(mesh.vertices, mesh.indices, tris, second)
-        if self.packed:
-            self.unpack()
         if tris:
             self.shade(mesh.vertices, mesh.normals, mesh.indices)
         else:
             self.shade(self.no_verts, self.no_verts, self.no_index)
+        self.dirty = False

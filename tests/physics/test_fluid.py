@@ -228,6 +228,15 @@ def test_copy_by_pid_gives_the_numpy_views_after_reordering() -> None:
         target = ti.Vector.field(sim.dim, ti.f32, n) if vector else ti.field(ti.f32, n)
         sim.copy_by_pid(name, target)
         assert np.array_equal(target.to_numpy(), view()), name
+    # the fluid's entries alone: the walls' stay as the target held them
+    fluid = sim.kinds() == FLUID
+    assert 0 < fluid.sum() < n
+    target = ti.field(ti.f32, n)
+    target.fill(-1.0)
+    sim.copy_by_pid("p", target, fluid_only=True)
+    got = target.to_numpy()
+    assert np.array_equal(got[fluid], sim.pressures()[fluid])
+    assert (got[~fluid] == -1.0).all()
     with pytest.raises(ValueError, match="kind"):
         sim.copy_by_pid("kind", ti.field(ti.i32, n))
 

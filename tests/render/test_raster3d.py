@@ -112,11 +112,34 @@ def test_the_drawing_order_does_not_change_the_owners(packed: bool) -> None:
         raster.clear()
         for second in (False,) if packed else (False, True):
             raster.spheres(len(mb["X"]), back, second)
-        if packed:
-            raster.unpack()
+        raster.shade(raster.no_verts, raster.no_verts, raster.no_index)  # owners into top
         owners.append(raster.top.to_numpy())
     assert (owners[0] >= 0).mean() > 0.05
     assert np.array_equal(owners[0], owners[1])
+
+
+@pytest.mark.parametrize("packed", [True, False])
+def test_a_second_frame_is_painted_afresh(packed: bool) -> None:
+    """A raster that painted one frame paints the next as a new raster would: no hit
+    of the first frame is left in the depth keys (shade clears them on the one-pass
+    path)."""
+    sim = Simulation(sphere_before_slab())
+    mb = sim.metaballs()
+    used = Raster3D(sim, W, H, 0.025, packed=packed)
+    used.set_camera(EYE, LOOK, (0.0, 1.0, 0.0), FOV)
+    used.load(sim, mb["X"], mb["R"], (-math.inf, math.inf))
+    used.paint(None, len(mb["X"]))
+    first = used.top.to_numpy()
+    moved = np.asarray(mb["X"]) + np.array([0.2, 0.0, 0.0])  # the sphere shifted right
+    pictures = []
+    for raster in (used, Raster3D(sim, W, H, 0.025, packed=packed)):
+        raster.set_camera(EYE, LOOK, (0.0, 1.0, 0.0), FOV)
+        raster.load(sim, moved, mb["R"], (-math.inf, math.inf))
+        raster.paint(None, len(mb["X"]))
+        pictures.append((raster.top.to_numpy(), raster.image.to_numpy()))
+    assert not np.array_equal(first, pictures[1][0])  # the move shows
+    assert np.array_equal(pictures[0][0], pictures[1][0])
+    assert np.array_equal(pictures[0][1], pictures[1][1])
 
 
 def nearest_sphere(sim: Simulation, radius: float) -> tuple[np.ndarray, np.ndarray]:
