@@ -257,8 +257,8 @@ class Raster3D:
     @ti.func
     def _owner(self, px, py):
         """Pixel (px, py)'s owner, -1 for none, into ``top``; the packed path reads it
-        from its key and clears the key for the next frame (``shade``'s pass over the
-        image does what a clear and an unpack pass did, 2.4 ms on the 100k dam break)."""
+        from its key and clears the key for the next frame, so that ``shade``'s pass
+        over the image does what a clear and an unpack pass did besides."""
         if ti.static(self.packed):
             key = self.packed_key[px, py]
             i = -1
@@ -369,7 +369,7 @@ class Raster3D:
     def paint(self, mesh=None, n_balls: int = 0) -> None:
         """Paint ``image``: the particles, the first ``n_balls`` metaballs as spheres,
         and ``mesh`` (a ``BodyMesh`` with triangles, or None)."""
-        if self.dirty or not self.packed:
+        if self.dirty:
             self.clear()
         self.dirty = True  # until shade has cleared the packed keys again
         tris = mesh.n_indices // 3 if mesh is not None else 0
@@ -385,4 +385,4 @@ class Raster3D:
             self.shade(mesh.vertices, mesh.normals, mesh.indices)
         else:
             self.shade(self.no_verts, self.no_verts, self.no_index)
-        self.dirty = False
+        self.dirty = not self.packed  # the two-pass path's shade leaves its keys
