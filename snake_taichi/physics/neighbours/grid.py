@@ -13,7 +13,7 @@ import math
 import taichi as ti
 
 from ...config.derived import PERIODIC_RADII, list_radius
-from ..blocks import reduce_blocks
+from ..blocks import reduce_blocks, threads
 from ..domain import Box
 from ..particles import Particles
 from . import sweep
@@ -73,7 +73,7 @@ class Grid(CellIndex, CellSort, VerletLists, Traversal, PairSweep):
         self.source = {name: getattr(particles, name) for name in fields}
         self.width = {name: particles.width(name) for name in self.source}
         self._plan_stripes(n)
-        self.threads = max(1, ti.lang.impl.current_cfg().cpu_max_num_threads)
+        self.threads = threads()  # the CPU threads a range-for is split among
         self.pairs_once = self.staged and sweep.PAIRS_ONCE
 
     def _allocate(self, n: int, dim: int, reach: float) -> None:
