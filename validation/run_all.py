@@ -25,6 +25,7 @@ import numpy as np
 import taylor_green  # validation/taylor_green.py, beside this script
 
 from snake_taichi.apps.cli import main as cli
+from snake_taichi.config import load_scene
 from snake_taichi.data import read_csv
 from snake_taichi.run.writers import new_run_dir
 
@@ -80,11 +81,12 @@ def towed(out: Path, case: str, resolutions: str) -> list[str]:
 def eel(out: Path, resolutions: str) -> list[str]:
     """The prescribed eel's slip ratio U/V against Carling et al.'s 0.77."""
     data = validate(out, "eel_2d", resolutions)
+    nu = load_scene("eel_2d").sph.viscosity
     rows = []
     for r in data["results"]:
         slip = r["slip_ratio"]
         rows.append(
-            f"| eel 2d, Re = 1000, L/dx = {r['resolution']} | U/V = {slip:.3f} against "
+            f"| eel 2d, nu = {nu:g} m^2/s, L/dx = {r['resolution']} | U/V = {slip:.3f} against "
             f"{data['reference']:.2f} ({100 * r['error']:+.1f}%), U = {r['mean_speed']:.3f} "
             f"m/s, St = {r['strouhal']:.2f} | {r['wall_s']:.0f} s |"
         )
