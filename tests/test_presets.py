@@ -221,3 +221,28 @@ def test_validate_eel_compares_the_slip_ratio_with_carlings(tmp_path, capsys, mo
     assert near["error"] == pytest.approx(0.7 / 0.77 - 1.0) and near["within_band"]
     assert far["error"] == pytest.approx(0.5 / 0.77 - 1.0) and not far["within_band"]
     assert "vs 0.77" in capsys.readouterr().out
+
+
+def test_validate_eel_extrapolates_from_three_resolutions(tmp_path, capsys, monkeypatch) -> None:
+    """With three resolutions the eel case adds the slip ratio's Richardson limit and
+    its observed order: here the fake runs' slips lie on 0.6 - 8 N^-1, so the limit
+    is 0.6 (-22% against 0.77), at order 1."""
+    from snake_taichi.run import convergence
+
+    def fake_run(path, spacing, run_dir, arch, threads, extra):
+        run_dir.mkdir()
+        slip = 0.6 - 8.0 * spacing  # L = 1 m: spacing = 1 / N
+        run = {"slip_ratio": slip, "mean_speed": slip, "strouhal": 0.5, "reynolds": 900.0}
+        (run_dir / "run.json").write_text(json.dumps(run))
+        return 0, 1.0
+
+    monkeypatch.setattr(convergence, "_run_at", fake_run)
+    out = tmp_path / "eel"
+    args = ["validate", "--case", "eel_2d", "--resolutions", "50,100,141", "--out", str(out)]
+    assert main(args) == 0
+    est = json.loads((out / "eel_2d.json").read_text())["extrapolated"]
+    assert est["resolutions"] == [50, 100, 141]
+    assert est["order"] == pytest.approx(1.0, rel=1e-3)
+    assert est["limit"] == pytest.approx(0.6, rel=1e-3)
+    assert est["error"] == pytest.approx(0.6 / 0.77 - 1.0, rel=1e-2)
+    assert "U/V extrapolated" in capsys.readouterr().out

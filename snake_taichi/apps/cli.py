@@ -368,7 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resolutions",
         default="10,20,40",
-        help="particles across the column width a (the cylinder D, the eel L), comma separated",
+        help="particles across the column width a (the cylinder D, the eel L), comma "
+        "separated; with three or more, the towed and eel cases add the Richardson limit",
     )
     p.add_argument(
         "--domain-scale",

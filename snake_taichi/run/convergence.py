@@ -10,6 +10,7 @@ from pathlib import Path
 from ..config import load_scene, resolve_scene
 from ..config.schema import Scene
 from ..data import martin_moyce, read_csv
+from .richardson import extrapolate
 from .runner import Runner, RunOptions
 from .validation import front_error
 from .writers import new_run_dir, write_json
@@ -37,6 +38,28 @@ def scene_at(path: Path, spacing: float, extra: list[str]) -> Scene:
 def _duration(duration: float | None) -> list[str]:
     """The override that shortens a validation run, if asked for."""
     return [] if duration is None else [f"run.duration={duration!r}"]
+
+
+def extrapolated(results: list[dict], key: str, reference: float, name: str) -> dict | None:
+    """``key``'s limit at infinite resolution from the three finest ``results`` (each
+    with its "resolution"), against ``reference``: printed, and returned for the JSON;
+    None where the runs give no estimate (``richardson.extrapolate``)."""
+    est = extrapolate([r["resolution"] for r in results], [r[key] for r in results])
+    if est is None:
+        if len(results) >= 3:
+            print(f"{name}: no extrapolation: the finest three do not converge monotonically")
+        return None
+    error = est.limit / reference - 1.0
+    print(
+        f"{name} extrapolated from {est.resolutions}: {est.limit:.3f} "
+        f"({100 * error:+.1f}% vs {reference:.2f}), observed order {est.order:.2f}"
+    )
+    return {
+        "limit": est.limit,
+        "order": est.order,
+        "resolutions": list(est.resolutions),
+        "error": error,
+    }
 
 
 def run_convergence(
@@ -158,7 +181,13 @@ def run_towed(
         print(f"D/dx = {n:4d}: C_D = {shown}, Re = {r['reynolds']} ({r['wall_s']:.0f} s)")
     write_json(
         out / f"{case}.json",
-        {"scene": str(path), "reference": reference, "source": source, "results": results},
+        {
+            "scene": str(path),
+            "reference": reference,
+            "source": source,
+            "results": results,
+            "extrapolated": extrapolated(results, "drag_coefficient", reference, "C_D"),
+        },
     )
     print(f"snake-taichi: validate: {out}")
     return 0 if all(r["exit"] == 0 for r in results) else 3
@@ -215,6 +244,7 @@ def run_eel(
             "source": "Carling, Williams & Bowtell (1998), J. Exp. Biol. 201, 3143",
             "band": SLIP_BAND,
             "results": results,
+            "extrapolated": extrapolated(results, "slip_ratio", CARLING_SLIP_RATIO, "U/V"),
         },
     )
     print(f"snake-taichi: validate: {out}")
