@@ -64,6 +64,18 @@ def validate(out: Path, case: str, resolutions: str) -> dict:
     return json.loads((out / f"{case}.json").read_text())
 
 
+def extrapolated_row(label: str, data: dict) -> list[str]:
+    """The Richardson limit's row, where three or more resolutions gave one."""
+    est = data.get("extrapolated")
+    if est is None:
+        return []
+    return [
+        f"| {label}, extrapolated from {est['resolutions']} | {est['limit']:.3f} against "
+        f"{data['reference']:.2f} ({100 * est['error']:+.1f}%), observed order "
+        f"{est['order']:.2f} | - |"
+    ]
+
+
 def towed(out: Path, case: str, resolutions: str) -> list[str]:
     """The towed cylinder or sphere at Re = 20 against its reference C_D."""
     data = validate(out, case, resolutions)
@@ -75,7 +87,7 @@ def towed(out: Path, case: str, resolutions: str) -> list[str]:
             f"against {data['source']}'s {data['reference']:.2f} ({100 * r['error']:+.1f}%), "
             f"C_L rms = {r['lift_coefficient_rms']:.3f} | {r['wall_s']:.0f} s |"
         )
-    return rows
+    return rows + extrapolated_row(f"{case.replace('_', ' ')} C_D", data)
 
 
 def eel(out: Path, resolutions: str) -> list[str]:
@@ -90,7 +102,7 @@ def eel(out: Path, resolutions: str) -> list[str]:
             f"{data['reference']:.2f} ({100 * r['error']:+.1f}%), U = {r['mean_speed']:.3f} "
             f"m/s, St = {r['strouhal']:.2f} | {r['wall_s']:.0f} s |"
         )
-    return rows
+    return rows + extrapolated_row("eel 2d U/V", data)
 
 
 def vortex() -> list[str]:
