@@ -47,7 +47,10 @@ def extrapolated(results: list[dict], key: str, reference: float, name: str) -> 
     est = extrapolate([r["resolution"] for r in results], [r[key] for r in results])
     if est is None:
         if len(results) >= 3:
-            print(f"{name}: no extrapolation: the finest three do not converge monotonically")
+            print(
+                f"{name}: no Richardson limit: the three finest runs with a value do not "
+                "converge monotonically at an order from 0.25 to 8"
+            )
         return None
     error = est.limit / reference - 1.0
     print(
