@@ -23,6 +23,9 @@ from .blocks import reduce_blocks
 # indices into the per-step statistics
 S_VMAX, S_AMAX, S_DENS, S_BAD, S_OUT, S_STRETCH, S_RHOMAX = range(7)
 N_STATS = 7
+# a block's running numbers (Health.zero)
+B_VMAX, B_AMAX, B_DENS, B_RHOMAX, B_BAD, B_OUT = range(6)
+N_BLOCK = 6
 
 
 @dataclass(frozen=True)
@@ -51,68 +54,98 @@ class Health:
     """The health-number reduction over particles and metaball links."""
 
     def __init__(self, der: Derived, ps, fluid, bodies, domain) -> None:
-        self.der, self.ps, self.fluid, self.bodies, self.dim = der, ps, fluid, bodies, der.dim
+        self.der, self.ps, self.bodies, self.dim = der, ps, bodies, der.dim
+        self.fluid_model = fluid
         self.domain = domain
         self.escape_tol = float(der.dx)  # how far outside a face a fluid particle has escaped
         # one vector, so that reading it back is one host access (to_numpy: a kernel launch)
         self._stats = ti.Vector.field(N_STATS, ti.f32, ())
         self._stretch = ti.field(ti.f32, ())
-        self._blocks = reduce_blocks(ps.n)  # (count, size) of measure's blocks
 
     def read(self) -> StepStats:
         """The numbers of the last :meth:`measure` (one host access)."""
         return stats_from(self._stats[None].to_list())
 
     @ti.func
-    def measure(self):
+    def zero(self):
+        """A block's running numbers (:meth:`fluid`, :meth:`add`), none seen yet."""
+        return ti.Vector.zero(ti.f32, N_BLOCK)
+
+    @ti.func
+    def _finite(self, i) -> ti.i32:
+        finite = True
+        for d in ti.static(range(self.dim)):
+            xd, vd = self.ps.x[i][d], self.ps.v[i][d]
+            if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
+                finite = False
+        return finite
+
+    @ti.func
+    def fluid(self, i, s):
+        """``s`` (:meth:`zero`) with fluid particle i's numbers taken in."""
+        ps = self.ps
+        finite = self._finite(i)
+        r = ps.rho[i]
+        if not (r == r) or ti.abs(r) > 1e30:
+            finite = False
+        own = r  # the fluid's own density: kernel-mode metaballs' solid removed
+        if ti.static(self.fluid_model.solid_in_density):
+            own -= self.fluid_model.solid[i]  # stored by this step's density pass
+        escaped = False
+        for d in ti.static(range(self.dim)):
+            if ti.static(not self.domain.periodic[d]):
+                lo = self.domain.lower[d] - self.escape_tol
+                hi = self.domain.upper[d] + self.escape_tol
+                if ps.x[i][d] < lo or ps.x[i][d] > hi:
+                    escaped = True
+        s[B_VMAX] = ti.max(s[B_VMAX], ps.v[i].norm())
+        s[B_AMAX] = ti.max(s[B_AMAX], ps.a[i].norm())
+        s[B_DENS] = ti.max(s[B_DENS], ti.abs(r / self.der.rho0 - 1.0))
+        s[B_RHOMAX] = ti.max(s[B_RHOMAX], own / self.der.rho0)
+        s[B_BAD] += ti.select(finite, 0.0, 1.0)
+        s[B_OUT] += ti.select(escaped, 1.0, 0.0)
+        return s
+
+    @ti.func
+    def add(self, s):
+        """A block's numbers into the step's: one atomic per block and statistic
+        (per-particle atomics on 7 shared words contend across threads)."""
+        ti.atomic_max(self._stats[None][S_VMAX], s[B_VMAX])
+        ti.atomic_max(self._stats[None][S_AMAX], s[B_AMAX])
+        ti.atomic_max(self._stats[None][S_DENS], s[B_DENS])
+        ti.atomic_max(self._stats[None][S_RHOMAX], s[B_RHOMAX])
+        ti.atomic_add(self._stats[None][S_BAD], s[B_BAD])
+        ti.atomic_add(self._stats[None][S_OUT], s[B_OUT])
+
+    @ti.func
+    def clear(self):
+        """The step's numbers, none seen yet (before the kick that takes the fluid's)."""
+        self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
+
+    @ti.func
+    def measure(self, fluid_done: ti.template()):
         """Per-step health numbers into ``_stats`` (max speed, accel, density error...).
 
-        Reduced per block of particles in registers, then one atomic per block and
-        statistic (per-particle atomics on 7 shared words contend across threads); the
-        blocks span the CPU threads (``blocks.reduce_blocks``), and maxima and counts
-        do not depend on the grouping.
+        Reduced per block of particles in registers, then :meth:`add`; the blocks span
+        the CPU threads (``blocks.reduce_blocks``), and maxima and counts do not depend
+        on the grouping. ``fluid_done`` (static): the fused kick took the fluid's
+        (``Integrator.kick``), so only the body particles are left.
         """
         ps = self.ps
-        count, size = ti.static(self._blocks)
-        self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
-        for blk in range(count):
-            vmax, amax, dens, rhomax, bad, out = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-            for i in range(blk * size, ti.min((blk + 1) * size, ps.n)):
-                if ps.kind[i] != WALL:
-                    v, a = ps.v[i], ps.a[i]
-                    finite = True
-                    for d in ti.static(range(self.dim)):
-                        xd, vd = ps.x[i][d], v[d]
-                        if not (xd == xd and vd == vd) or ti.abs(xd) + ti.abs(vd) > 1e30:
-                            finite = False
+        lo = ti.static(ps.n_fluid if fluid_done else 0)
+        if ti.static(not fluid_done):
+            self.clear()
+        if ti.static(not fluid_done or ps.n_body > 0):
+            count, size = ti.static(reduce_blocks(ps.n - lo))
+            for blk in range(count):
+                s = self.zero()
+                for i in range(lo + blk * size, ti.min(lo + (blk + 1) * size, ps.n)):
                     if ps.kind[i] == FLUID:
-                        r = ps.rho[i]
-                        if not (r == r) or ti.abs(r) > 1e30:
-                            finite = False
-                        dens = ti.max(dens, ti.abs(r / self.der.rho0 - 1.0))
-                        own = r  # the fluid's own density: kernel-mode metaballs' solid removed
-                        if ti.static(self.fluid.solid_in_density):
-                            own -= self.fluid.solid[i]  # stored by this step's density pass
-                        rhomax = ti.max(rhomax, own / self.der.rho0)
-                        amax = ti.max(amax, a.norm())
-                        escaped = False
-                        for d in ti.static(range(self.dim)):
-                            if ti.static(not self.domain.periodic[d]):
-                                lo = self.domain.lower[d] - self.escape_tol
-                                hi = self.domain.upper[d] + self.escape_tol
-                                if ps.x[i][d] < lo or ps.x[i][d] > hi:
-                                    escaped = True
-                        if escaped:
-                            out += 1.0
-                    if not finite:
-                        bad += 1.0
-                    vmax = ti.max(vmax, v.norm())
-            ti.atomic_max(self._stats[None][S_VMAX], vmax)
-            ti.atomic_max(self._stats[None][S_AMAX], amax)
-            ti.atomic_max(self._stats[None][S_DENS], dens)
-            ti.atomic_max(self._stats[None][S_RHOMAX], rhomax)
-            ti.atomic_add(self._stats[None][S_BAD], bad)
-            ti.atomic_add(self._stats[None][S_OUT], out)
+                        s = self.fluid(i, s)
+                    elif ps.kind[i] != WALL:  # a body particle: its motion only
+                        s[B_VMAX] = ti.max(s[B_VMAX], ps.v[i].norm())
+                        s[B_BAD] += ti.select(self._finite(i), 0.0, 1.0)
+                self.add(s)
         if ti.static(self.bodies.active):
             self._stretch[None] = 0.0
             self.bodies.max_stretch(self._stretch)

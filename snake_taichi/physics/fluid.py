@@ -1,4 +1,5 @@
-"""Fluid forces: density, equation of state, wall extrapolation and pair accelerations.
+"""Fluid forces: density, equation of state and pair accelerations (the walls' and
+boundary particles' extrapolated state: physics/boundary_state.py).
 
 Sources (see docs/physics.md for the full list and the deviations from the paper):
 - density by summation rho_i = sum_j m_j W_ij (paper, eq. 2);
@@ -22,6 +23,7 @@ import taichi as ti
 
 from ..config.derived import Derived
 from ..config.schema import Scene
+from .boundary_state import BoundaryState
 from .kernels import Kernel
 from .neighbours import HEAVY_LANES, LIGHT_LANES, Grid
 from .particles import BODY, FLUID, WALL, Particles
@@ -31,13 +33,12 @@ ETA2 = 0.01  # eta^2 / h^2 regularising 1/r^2 (Monaghan 1992; Morris 1997)
 # the neighbour fields each pass reads (Grid.source names)
 CONTINUITY_FIELDS = ("v", "rho")
 FORCE_FIELDS = ("rho", "pr", "vw")
-WALL_FIELDS = ("p", "rho", "v")
 # every field a pair task of the fluid (or the renderer's vorticity) reads of j
 PAIR_FIELDS = ("v", "vw", "rho", "pr", "p")
 
 
 @ti.data_oriented
-class FluidModel:
+class FluidModel(BoundaryState):
     """Weakly compressible SPH on the shared particle set."""
 
     def __init__(
@@ -96,11 +97,6 @@ class FluidModel:
             p = ti.max(p, 0.0)
         return p
 
-    @ti.func
-    def density_of(self, p: ti.f32) -> ti.f32:
-        """Inverse Tait equation (wall particles, Adami 2012 eq. 28)."""
-        return self.rho0 * ti.max((p - self.pb) / self.p0 + 1.0, 1e-3) ** self.inv_gamma
-
     # ------------------------------------------------------------ density
     @ti.func
     def mass_of(self, j, fluid_j: ti.template()):
@@ -115,23 +111,6 @@ class FluidModel:
         self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
     ):
         acc += self.mass_of(j, fluid_j) * self.kernel.w(r)
-
-    @ti.func
-    def _wall_task(
-        self, i, j, nb: ti.template(), rij, r, acc: ti.template(), fluid_j: ti.template()
-    ):
-        ps = self.ps
-        w = self.kernel.w(r)
-        if ti.static(not fluid_j):
-            w = ti.select(ps.kind[j] == FLUID, w, 0.0)
-        if ti.static("p" in nb):  # gathered unless only the velocity is wanted
-            acc[0] += nb["p"] * w + nb["rho"] * self.g_vec().dot(rij) * w
-            if ti.static(acc.n > 2 + self.dim):  # a boundary particle's: sum rho_f r_bf W
-                for a in ti.static(range(self.dim)):
-                    acc[2 + self.dim + a] += nb["rho"] * rij[a] * w
-        acc[1] += w
-        for a in ti.static(range(self.dim)):
-            acc[2 + a] += nb["v"][a] * w
 
     @ti.func
     def _continuity_visit(self, i, part: ti.template()):
@@ -152,16 +131,16 @@ class FluidModel:
 
     @ti.func
     def update_density(self, dt):
-        """Fluid density and pressure, then the extrapolated wall state.
+        """Fluid density and pressure (and each fluid a set to g and the kernel bodies'
+        part, which :meth:`update_forces` adds the pairs to), then the extrapolated wall
+        state.
 
         Summation: rho from the positions. Continuity: rho drifts like a position,
         rho += dt * drho(x_{n+1}, v_{n+1/2}), from the rates of all particles first,
         each fluid pair evaluated once for both ends (:meth:`Grid.sweep`).
         """
         ps = self.ps
-        if ti.static(self.continuity):
-            for i in range(ps.n_fluid):  # each kind over its range (Particles)
-                ps.drho[i] = 0.0
+        if ti.static(self.continuity):  # drho cleared by the drift (Integrator.kick_drift)
             self.grid.sweep(self._continuity_visit, True)
         else:
             self.grid.sweep(self._sum_visit, False)
@@ -175,77 +154,14 @@ class FluidModel:
             ps.p[i] = self.pressure(ps.rho[i])
             irho = 1.0 / ps.rho[i]
             ps.pr[i] = ps.p[i] * irho * irho
-            ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: extrapolated below)
-        if ti.static(ps.n_body):  # a loop over a kind the scene lacks: left out
-            for i in range(ps.n_fluid, ps.n):
-                if ps.kind[i] == BODY:
-                    ps.vw[i] = ps.v[i]
-            if ti.static(self.body_no_slip or self.body_extrapolated):
-                self._extrapolate_body_state(dt)
-        if ti.static(ps.n_wall):
-            for i in range(ps.n_fluid, ps.n):
-                if ps.kind[i] == WALL:
-                    acc = ti.Vector.zero(ti.f32, 2 + self.dim)
-                    self.grid.for_each_neighbour(i, self._wall_task, acc, WALL_FIELDS)
-                    p, vw = 0.0, ti.Vector.zero(ti.f32, self.dim)
-                    if acc[1] > 0.0:
-                        p = acc[0] / acc[1]
-                        for a in ti.static(range(self.dim)):
-                            vw[a] = -acc[2 + a] / acc[1]  # 2 v_wall - v_fluid, v_wall = 0
-                    self._store_pressure(i, p)
-                    ps.vw[i] = vw
-
-    @ti.func
-    def _store_pressure(self, i, p_extrapolated):
-        """A wall's or boundary particle's extrapolated pressure (clamped if the scene
-        asks), its density by the inverse Tait equation, and p / rho^2."""
-        ps = self.ps
-        p = p_extrapolated
-        if ti.static(self.clamp):
-            p = ti.max(p, 0.0)
-        ps.p[i] = p
-        ps.rho[i] = self.density_of(p)
-        irho = 1.0 / ps.rho[i]
-        ps.pr[i] = p * irho * irho
-
-    @ti.func
-    def _extrapolate_body_state(self, dt):
-        """What a metaball's boundary particle b shows the fluid, from the Shepard sums
-        of the fluid around it. No-slip at its rim (``body_velocity``): the viscous
-        terms see vw_b = 2 v_b - v~, v~ the fluid's mean velocity around b (Adami, Hu &
-        Adams 2012, eqs. 22-23, with the wall moving at v_b), so the fluid's velocity
-        runs linearly through v_b at the rim rather than stepping to it. Extrapolated
-        pressure (``body_pressure``): P_b = (sum_f P_f W + (g - a_b) . sum_f rho_f r_bf W)
-        / sum_f W, the walls' eq. 27 with the rim's acceleration a_b, the change of v_b
-        over the step (none at dt = 0; docs/physics.md, "Coupling to the fluid"), and
-        rho_b from the inverse equation of state."""
-        ps = self.ps
-        for i in range(ps.n_fluid, ps.n):
-            if ps.kind[i] == BODY:
-                # the extrapolated pressure also sums rho_f r_bf W, for the rim's acceleration
-                acc = ti.Vector.zero(
-                    ti.f32, ti.static(2 + (2 if self.body_extrapolated else 1) * self.dim)
-                )
-                # the mirrored pressure needs only the fluid's velocity here
-                fields = ti.static(WALL_FIELDS if self.body_extrapolated else ("v",))
-                self.grid.for_each_neighbour(i, self._wall_task, acc, fields)
-                if ti.static(self.body_no_slip):
-                    vw = ps.v[i]
-                    if acc[1] > 0.0:
-                        for a in ti.static(range(self.dim)):
-                            vw[a] = 2.0 * ps.v[i][a] - acc[2 + a] / acc[1]
-                    ps.vw[i] = vw
-                if ti.static(self.body_extrapolated):
-                    pid = ps.pid[i]
-                    a_b = ti.Vector.zero(ti.f32, self.dim)
-                    if dt > 0.0:
-                        a_b = (ps.v[i] - self.rim_v[pid]) / dt
-                    self.rim_v[pid] = ps.v[i]
-                    p = self.pb  # no fluid around b: the rest state
-                    if acc[1] > 0.0:
-                        r_w = ti.Vector([acc[2 + self.dim + a] for a in ti.static(range(self.dim))])
-                        p = (acc[0] - a_b.dot(r_w)) / acc[1]
-                    self._store_pressure(i, p)
+            ps.vw[i] = ps.v[i]  # the velocity pair forces see (walls: boundary_state)
+            # the acceleration update_forces sums the pairs into, set here rather than
+            # in a pass of its own (a launch of every worker, docs/performance.md)
+            a = self.g_vec()
+            if ti.static(self.has_kernel_bodies):
+                a += self.bodies.kernel_accel(i)
+            ps.a[i] = a
+        self.boundary_state(dt)  # the walls' and boundary particles' (BoundaryState)
 
     # ------------------------------------------------------------ forces
     @ti.func
@@ -370,13 +286,9 @@ class FluidModel:
     @ti.func
     def update_forces(self):
         """Fluid accelerations, each fluid pair evaluated once for both ends
-        (:meth:`Grid.sweep`); fluid forces on body particles."""
+        (:meth:`Grid.sweep`), added to g and the kernel bodies' part that
+        :meth:`update_density` set; fluid forces on body particles."""
         ps = self.ps
-        for i in range(ps.n_fluid):
-            a = self.g_vec()
-            if ti.static(self.has_kernel_bodies):
-                a += self.bodies.kernel_accel(i)
-            ps.a[i] = a
         self.grid.sweep(self._force_visit, True)
         if ti.static(ps.n_body):
             for b in range(ps.n_fluid, ps.n):

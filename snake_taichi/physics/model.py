@@ -88,7 +88,9 @@ class Simulation:
             self.fluid.attach_kernel_bodies(self.bodies)
         # the body particles' pressure forces, on request (``metaballs``)
         self._fbp = ti.Vector.field(self.dim, ti.f32, self.ps.n if self.bodies.active else 1)
-        self.integrator = Integrator(scene, self.ps, self.domain, self.fluid.transport_a)
+        self.integrator = Integrator(
+            scene, self.ps, self.domain, self.fluid.transport_a, fused=self.grid.staged
+        )
         self.health = Health(self.der, self.ps, self.fluid, self.bodies, self.domain)
         self._vorticity = Vorticity(self.ps, self.grid, self.kernel, self.fluid)
         self._sampler = Sampler(self.ps, self.kernel, self.domain)
@@ -116,20 +118,26 @@ class Simulation:
     def _drift_kernel(self, dt: ti.f32, t: ti.f32):
         """Velocity Verlet, steps 1-2: half kick and drift (fluid and metaballs), then
         how far particles have moved since the neighbour lists were built."""
-        self.integrator.kick_drift(dt)
+        # the CPU's: the displacement in the drift's and the placement's passes (walls
+        # do not move)
+        fused = ti.static(self.grid.staged)
+        if ti.static(fused):
+            self.grid.moved[None] = 0.0
+        self.integrator.kick_drift(dt, self.grid)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
             self.bodies.drift(dt, t)
-            self.bodies.place_particles()
+            self.bodies.place_particles(self.grid, fused)
             if ti.static(self.bodies.has_skin):
                 self.bodies.refresh_volumes(self.grid)
-        self.grid.displacement_stage()
+        if ti.static(not fused):  # fused: the fluid's and the bodies' taken above
+            self.grid.displacement_stage()
 
     @ti.kernel
     def _rebuild_kernel(self):
         """Sort by cell, reorder and rebuild the neighbour lists (boundary particles placed)."""
         if ti.static(self.bodies.active):
-            self.bodies.place_particles()
+            self.bodies.place_particles(self.grid, False)
         self.grid.rebuild_stage()
         if ti.static(self.bodies.has_skin):  # again: the cells may be new to a moved body
             self.bodies.refresh_volumes(self.grid)
@@ -145,10 +153,13 @@ class Simulation:
         centre = 0.0
         if ti.static(self.integrator.sponge):
             centre = self.bodies.centre_x()
-        self.integrator.kick(0.5 * dt, damp, centre, dt)
+        fused = ti.static(self.grid.staged)  # the CPU's: the fluid's health in its kick
+        if ti.static(fused):
+            self.health.clear()
+        self.integrator.kick(0.5 * dt, damp, centre, dt, self.health)
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
-        self.health.measure()
+        self.health.measure(fused)
 
     @ti.kernel
     def _pressure_kernel(self):

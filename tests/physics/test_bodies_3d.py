@@ -341,7 +341,7 @@ def test_a_skinned_3d_chain_carries_its_skin_and_keeps_momentum() -> None:
 
     @ti.kernel
     def place():  # the skin at the metaballs' current X and V
-        bodies.place_particles()
+        bodies.place_particles(sim.grid, False)
 
     place()
     x, v = mb["X"], mb["V"]

@@ -11,6 +11,7 @@ acts on the fluid through the rim kernel Phi (``_kernel_pair``).
 import taichi as ti
 
 from ...setup.kinds import BODY, FLUID
+from ..blocks import reduce_blocks
 
 KERNEL_BLOCKS = 64  # fluid blocks of the deterministic kernel-mode force reduction
 SURFACE_SAMPLES = 257  # table of the rim kernel Phi over [-2h, 2h]
@@ -20,34 +21,56 @@ class Coupling:
     """Mixin of :class:`~snake_taichi.physics.bodies.chains.Bodies`: the coupling."""
 
     @ti.func
-    def place_particles(self):
+    def place_particles(self, grid: ti.template(), measure: ti.template()):
         """Move each disc's boundary particles rigidly with it, and each skin particle
         with its link: x = X_k + sigma (X_k+1 - X_k) + q n, so it stays at the same
         fraction of the link and distance from its axis as the link stretches and turns.
+        With ``measure`` (static: the CPU's fused drift), their largest displacement
+        since the lists were built into ``grid.moved``, a block's maximum at a time
+        (``Integrator.kick_drift`` takes the fluid's; walls do not move).
         """
         ps = self.ps
-        for i in range(ps.n_fluid, ps.n):  # after the fluid (Particles)
-            if ps.kind[i] == BODY:
-                pid = ps.pid[i]
-                k = ps.owner[pid]
-                x, v = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
-                if k >= 0:
-                    d = self.rot(self.phi[k], ps.offset[pid])
-                    x = self.X[k] + d
-                    v = self.V[k] + self.spin_cross(self.omega[k], d)
-                elif ti.static(self.has_skin):  # skin particles exist only then
-                    k = ps.link[pid]
-                    sq = ps.offset[pid]
-                    if ti.static(self.dim == 2):
-                        d, n, wl, dv = self._link(k)
-                        x = self.X[k] + sq[0] * d + sq[1] * n
-                        v = self.V[k] + sq[0] * dv + sq[1] * wl * ti.Vector([-n[1], n[0]])
-                    else:  # x = X_k + sigma d + q1 n1 + q2 n2, and its rate
-                        d, dv, _, n1, n2, n1_dot, n2_dot = self._link_3d(k)
-                        x = self.X[k] + sq[0] * d + sq[1] * n1 + sq[2] * n2
-                        v = self.V[k] + sq[0] * dv + sq[1] * n1_dot + sq[2] * n2_dot
-                ps.x[i] = self.domain.wrap(x)
-                ps.v[i] = v
+        if ti.static(not measure):
+            for i in range(ps.n_fluid, ps.n):  # after the fluid (Particles)
+                if ps.kind[i] == BODY:
+                    self._place(i)
+        else:
+            lo = ti.static(ps.n_fluid)
+            count, size = ti.static(reduce_blocks(ps.n - lo))
+            for blk in range(count):
+                d2 = 0.0
+                for i in range(lo + blk * size, ti.min(lo + (blk + 1) * size, ps.n)):
+                    if ps.kind[i] == BODY:
+                        d2 = ti.max(d2, grid.moved2(i, self._place(i)))
+                ti.atomic_max(grid.moved[None], ti.sqrt(d2))
+
+    @ti.func
+    def _place(self, i):
+        """Boundary particle i's position and velocity from its disc's or its link's
+        motion; returns the position."""
+        ps = self.ps
+        pid = ps.pid[i]
+        k = ps.owner[pid]
+        x, v = ti.Vector.zero(ti.f32, self.dim), ti.Vector.zero(ti.f32, self.dim)
+        if k >= 0:
+            d = self.rot(self.phi[k], ps.offset[pid])
+            x = self.X[k] + d
+            v = self.V[k] + self.spin_cross(self.omega[k], d)
+        elif ti.static(self.has_skin):  # skin particles exist only then
+            k = ps.link[pid]
+            sq = ps.offset[pid]
+            if ti.static(self.dim == 2):
+                d, n, wl, dv = self._link(k)
+                x = self.X[k] + sq[0] * d + sq[1] * n
+                v = self.V[k] + sq[0] * dv + sq[1] * wl * ti.Vector([-n[1], n[0]])
+            else:  # x = X_k + sigma d + q1 n1 + q2 n2, and its rate
+                d, dv, _, n1, n2, n1_dot, n2_dot = self._link_3d(k)
+                x = self.X[k] + sq[0] * d + sq[1] * n1 + sq[2] * n2
+                v = self.V[k] + sq[0] * dv + sq[1] * n1_dot + sq[2] * n2_dot
+        x = self.domain.wrap(x)
+        ps.x[i] = x
+        ps.v[i] = v
+        return x
 
     @ti.func
     def _metaball_of(self, pid):

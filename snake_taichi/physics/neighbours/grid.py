@@ -13,7 +13,7 @@ import math
 import taichi as ti
 
 from ...config.derived import PERIODIC_RADII, list_radius
-from ..blocks import reduce_blocks, threads
+from ..blocks import threads
 from ..domain import Box
 from ..particles import Particles
 from . import sweep
@@ -97,7 +97,6 @@ class Grid(CellIndex, CellSort, VerletLists, Traversal, PairSweep):
         self.n_walkers = ti.field(ti.i32, ())
         self.x_ref = ti.Vector.field(dim, ti.f32, n)  # positions at the last rebuild, m
         self.moved = ti.field(ti.f32, ())  # largest displacement since the rebuild, m
-        self.moved_blocks = reduce_blocks(n)  # (count, size) of displacement_stage's blocks
         self.overflowed = ti.field(ti.i32, ())  # particles whose list overflowed
         # entries of the staged loops' local copies: a padded list fits
         self.slots = (self.cap + LIGHT_LANES - 1) // LIGHT_LANES * LIGHT_LANES

@@ -8,13 +8,15 @@ either.
 
 The lists stay valid while no particle has moved more than skin * support / 2 since
 the rebuild (Verlet 1967): a pair now within the support was then within r_l. The
-step measures that displacement (:meth:`VerletLists.displacement_stage`) and
-rebuilds only when it is exceeded, so the sort, the reorder and the list build run
-every few steps, and the pair loops walk short lists without a data-dependent
-branch, which LLVM vectorises.
+step measures that displacement (:meth:`VerletLists.displacement_stage`; on the CPU
+in the drift's and the body placement's passes) and rebuilds only when it is
+exceeded, so the sort, the reorder and the list build run every few steps, and the
+pair loops walk short lists without a data-dependent branch, which LLVM vectorises.
 """
 
 import taichi as ti
+
+from ..blocks import reduce_blocks
 
 
 class VerletLists:
@@ -149,15 +151,21 @@ class VerletLists:
         return n
 
     @ti.func
+    def moved2(self, i, x):
+        """The squared displacement of particle i, now at ``x``, since the last rebuild."""
+        return self.box.nearest_image(x - self.x_ref[i]).norm_sqr()
+
+    @ti.func
     def displacement_stage(self):
-        """``moved``: the largest displacement of any particle since the last rebuild."""
+        """``moved``: the largest displacement of any particle since the last rebuild
+        (the GPU's pass; the CPU's drift takes it in its own passes)."""
         ps = self.ps
-        count, size = ti.static(self.moved_blocks)  # blocks that span the threads
+        count, size = ti.static(reduce_blocks(ps.n))  # blocks that span the threads
         self.moved[None] = 0.0
         for blk in range(count):
             d2 = 0.0
             for i in range(blk * size, ti.min((blk + 1) * size, ps.n)):
-                d2 = ti.max(d2, self.box.nearest_image(ps.x[i] - self.x_ref[i]).norm_sqr())
+                d2 = ti.max(d2, self.moved2(i, ps.x[i]))
             ti.atomic_max(self.moved[None], ti.sqrt(d2))
 
     def needs_rebuild(self) -> bool:
