@@ -5,8 +5,8 @@ one pass over the other particles gives each wall particle its pressure and velo
 extrapolated from the fluid around it (Adami, Hu & Adams 2012, eqs. 22-27), and each
 boundary particle its velocity (no-slip: Adami's extrapolation with the rim moving)
 and, when the scene asks, its extrapolated pressure (Adami's eq. 27 with the rim's
-acceleration). One pass for both kinds: a pass of its own costs a launch of every
-worker (docs/performance.md).
+acceleration), then the fluid's force on it. One pass for all of it: a pass of its
+own costs a launch of every worker (docs/performance.md).
 """
 
 import taichi as ti
@@ -22,7 +22,9 @@ class BoundaryState:
     @ti.func
     def boundary_state(self, dt):
         """The walls' and the boundary particles' state from the fluid's, one pass over
-        the non-fluid range (a kind the scene lacks is left out)."""
+        the non-fluid range (a kind the scene lacks is left out). The same pass takes
+        the fluid's force on each boundary particle: it needs the fluid's pressure and
+        the particle's own state, both final here, and nothing of the force sweep."""
         ps = self.ps
         if ti.static(ps.n_body or ps.n_wall):
             for i in range(ps.n_fluid, ps.n):
@@ -32,6 +34,7 @@ class BoundaryState:
                 if ti.static(ps.n_body):
                     if ps.kind[i] == BODY:
                         self._body_state(i, dt)
+                        self.body_reaction(i)  # FluidModel: the fluid's force on it
 
     @ti.func
     def _wall_state(self, i):

@@ -252,6 +252,15 @@ class FluidModel(BoundaryState):
         return share_j
 
     @ti.func
+    def body_reaction(self, b):
+        """The fluid's force on body particle b into ``fb``, N: the pair forces of its
+        fluid neighbours, with their pressures and b's state as the force sweep uses
+        them (nothing of the sweep's own)."""
+        f = ti.Vector.zero(ti.f32, self.dim)
+        self.grid.for_each_neighbour(b, self._reaction_task, f, ())
+        self.ps.fb[b] = f
+
+    @ti.func
     def _reaction_of(self, b, i, rbi, r, fluid_i: ti.template(), pressure: ti.template()):
         # a boundary particle's list holds fluid only; its walk reads the kinds. Here
         # the pair's j is b itself
@@ -287,15 +296,9 @@ class FluidModel(BoundaryState):
     def update_forces(self):
         """Fluid accelerations, each fluid pair evaluated once for both ends
         (:meth:`Grid.sweep`), added to g and the kernel bodies' part that
-        :meth:`update_density` set; fluid forces on body particles."""
-        ps = self.ps
+        :meth:`update_density` set (which also took the fluid's force on each body
+        particle, ``BoundaryState.body_reaction``)."""
         self.grid.sweep(self._force_visit, True)
-        if ti.static(ps.n_body):
-            for b in range(ps.n_fluid, ps.n):
-                if ps.kind[b] == BODY:
-                    f = ti.Vector.zero(ti.f32, self.dim)
-                    self.grid.for_each_neighbour(b, self._reaction_task, f, ())
-                    ps.fb[b] = f
         if ti.static(self.transport.enabled):
             self.transport.accelerate()
 
