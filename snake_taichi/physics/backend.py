@@ -26,7 +26,7 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     """
     import taichi as ti
 
-    from . import frontend, keep_awake
+    from . import blocks, frontend, keep_awake, pinning
 
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; allowed: {', '.join(ARCHES)}")
@@ -56,6 +56,7 @@ def init(arch: str = "cpu", threads: int = 0, debug: bool = False) -> None:
     _state["key"] = key
     if arch == "cpu":
         keep_awake.start(threads)  # SNAKE_TAICHI_KEEP_AWAKE=1 only
+        pinning.pin_workers(blocks.threads())  # where the run takes every CPU
 
 
 def compile_mode() -> str:
@@ -72,7 +73,10 @@ def reset() -> None:
     import taichi as ti
     from taichi.lang import impl
 
+    from . import pinning
+
     _state.clear()
+    pinning.forget()
     if impl.get_runtime().prog is None:  # nothing initialised since the last reset
         return
     # Fields and kernels left in reference cycles are freed by the cyclic collector,
