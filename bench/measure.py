@@ -19,7 +19,7 @@ def child(
 
     import taichi as ti
 
-    from snake_taichi.physics import backend
+    from snake_taichi.physics import backend, pinning
     from snake_taichi.physics.model import Simulation
 
     t0 = time.perf_counter()
@@ -53,6 +53,7 @@ def child(
     render_ms = render_cost(sim) if render else NO_RENDER
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     fields = field_bytes(sim)
+    workers = len(pinning.pinned())  # before the reset forgets them
     backend.reset()
     return {
         "case": case,
@@ -68,6 +69,7 @@ def child(
         "compile_s": compile_s,
         "peak_rss_mb": rss / 2**20,
         "bytes_per_particle": fields / sim.ps.n,
+        "pinned_workers": workers,
         **render_ms,
     }
 

@@ -2,6 +2,7 @@
 variants as its README runs them, at the bench's sizes and thread counts, in the same
 run, and its rows beside the dam break's."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,17 +23,23 @@ def parse_probe(stdout: str) -> float:
     return float(field.split("=", 1)[1])
 
 
-def run_probe(path: Path, variant: str, n: int, threads: int, steps: int = 150) -> dict:
-    """One probe run in a child process: its fluid particle-steps per second."""
-    cmd = [sys.executable, str(path), "--n", str(n), "--steps", str(steps), "--warm", "3"]
+def run_probe(
+    path: Path, variant: str, n: int, threads: int, steps: int = 150, pinned: bool = False
+) -> dict:
+    """One probe run in a child process: its fluid particle-steps per second. With
+    ``pinned``, its workers pinned one to a CPU as ours are (``bench/pinned_probe.py``)."""
+    lead = [sys.executable, "-m", "bench.pinned_probe"] if pinned else [sys.executable]
+    cmd = [*lead, str(path), "--n", str(n), "--steps", str(steps), "--warm", "3"]
     cmd += [*PROBE_VARIANTS[variant], "--threads", str(threads)]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, cwd=ROOT, env=env)
     if out.returncode != 0:
         raise RuntimeError(f"probe {variant} n={n}: {out.stderr.strip().splitlines()[-1:]}")
     return {
         "variant": variant,
         "n": n,
         "threads": threads,
+        "pinned": "PINNED workers=" in out.stdout and "PINNED workers=0" not in out.stdout,
         "particle_steps_per_s": parse_probe(out.stdout),
     }
 

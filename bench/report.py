@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.cases import CASES, SWIMMING, THREE_D
-from snake_taichi.physics import backend, keep_awake
+from snake_taichi.physics import backend, keep_awake, pinning
 
 
 def alternating_lines(results: list[dict]) -> list[str]:
@@ -95,8 +95,15 @@ def machine_line(host: dict[str, Any]) -> str:
     return (
         f"{host['cpu']}, {host['cpus']} CPUs; reference workload {before:.1f} ms before "
         f"and {after:.1f} ms after the cases (`bench.reference_ms`; lower is faster); "
-        f"kernels compiled `{host['compile']}`; {awake_words(host)}"
+        f"kernels compiled `{host['compile']}`; {pin_words(host)}; {awake_words(host)}"
     )
+
+
+def pin_words(host: dict[str, Any]) -> str:
+    """The machine line's words for the workers' pinning (physics/pinning.py)."""
+    on = host.get("pin_workers", False)
+    how = "one to a CPU where a case takes every CPU" if on else "off"
+    return f"workers pinned {how} (`{pinning.SWITCH}`)"
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -163,7 +170,8 @@ def machine(before: float, after: float) -> dict[str, Any]:
     mode = backend.compile_mode()
     awake = keep_awake.active() or False  # how the CPUs were kept awake, if they were
     return {"cpu": cpu, "cpus": os.cpu_count(), "reference_ms": [before, after], "compile": mode,
-            "keep_awake": awake, "cpu_idle": cpu_idle()}  # fmt: skip
+            "keep_awake": awake, "cpu_idle": cpu_idle(),
+            "pin_workers": pinning.requested()}  # fmt: skip
 
 
 def awake_words(host: dict[str, Any]) -> str:

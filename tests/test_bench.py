@@ -85,10 +85,13 @@ def test_probe_result_line_is_parsed_and_set_beside_the_dam_break() -> None:
 def test_versus_probe_takes_each_ratio_within_its_round(tmp_path) -> None:
     from bench.versus import versus_markdown, versus_rounds
 
-    probe = tmp_path / "probe.py"  # a stand-in that prints the probe's RESULT line
+    # a stand-in that prints the probe's RESULT line: 5 M as it is, 4 M when run by
+    # bench/pinned_probe.py (which pins the workers of a ti.init the stand-in lacks)
+    probe = tmp_path / "probe.py"
     probe.write_text(
         "import sys\n"
-        "print('RESULT variant=sortc f32 fluid_psteps/s: mean=5e6 median_blk=5.0e+06 "
+        "m = 4.0e6 if 'snake_taichi.physics.pinning' in sys.modules else 5.0e6\n"
+        "print(f'RESULT variant=sortc f32 fluid_psteps/s: mean=5e6 median_blk={m} "
         "best_blk=5.5e6')\n"
     )
     speeds, calls = iter([9e9, 2.5e6, 4.0e6, 5.0e6]), []  # the compile, then each round
@@ -101,9 +104,11 @@ def test_versus_probe_takes_each_ratio_within_its_round(tmp_path) -> None:
     assert calls[0] == ("dam_break", 1, 1, False)  # the compile, not timed
     assert all(c == ("dam_break", 5, 20, False) for c in calls[1:]) and len(calls) == 4
     assert res["ratios"] == [0.5, 0.8, 1.0] and res["ratio"] == 0.8
-    assert res["probe"] == [5e6] * 3
+    assert res["probe"] == [5e6] * 3 and res["probe_pinned"] == [4e6] * 3
+    assert res["ratios_pinned"] == [0.625, 1.0, 1.25] and res["ratio_pinned"] == 1.0
     table = versus_markdown([res])
-    assert "| 100128 | 2 | 3 | 4.00 | 5.00 | 0.80 (0.50 to 1.00) | 0.50, 0.80, 1.00 |" in table
+    row = "| 100128 | 2 | 3 | 4.00 | 5.00 | 0.80 (0.50 to 1.00) | 0.50, 0.80, 1.00 | 4.00 |"
+    assert row + " 1.00 (0.62 to 1.25) |" in table
 
 
 def test_main_job_runs_what_make_run_runs_and_splits_its_wall_time(tmp_path) -> None:
