@@ -119,12 +119,13 @@ class Health:
 
     @ti.func
     def clear(self):
-        """The step's numbers, none seen yet (before the kick that takes the fluid's)."""
+        """The step's numbers, none seen yet (before the kick and :meth:`measure`)."""
         self._stats[None] = ti.Vector.zero(ti.f32, N_STATS)
 
     @ti.func
     def measure(self, fluid_done: ti.template()):
-        """Per-step health numbers into ``_stats`` (max speed, accel, density error...).
+        """Per-step health numbers into ``_stats`` (max speed, accel, density error...),
+        cleared before (:meth:`clear`).
 
         Reduced per block of particles in registers, then :meth:`add`; the blocks span
         the CPU threads (``blocks.reduce_blocks``), and maxima and counts do not depend
@@ -133,8 +134,6 @@ class Health:
         """
         ps = self.ps
         lo = ti.static(ps.n_fluid if fluid_done else 0)
-        if ti.static(not fluid_done):
-            self.clear()
         if ti.static(not fluid_done or ps.n_body > 0):
             count, size = ti.static(reduce_blocks(ps.n - lo))
             for blk in range(count):

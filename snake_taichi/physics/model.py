@@ -120,7 +120,7 @@ class Simulation:
         how far particles have moved since the neighbour lists were built."""
         # the CPU's: the displacement in the drift's and the placement's passes (walls
         # do not move)
-        fused = ti.static(self.grid.staged)
+        fused = ti.static(self.integrator.fused)
         if ti.static(fused):
             self.grid.moved[None] = 0.0
         self.integrator.kick_drift(dt, self.grid)
@@ -153,13 +153,11 @@ class Simulation:
         centre = 0.0
         if ti.static(self.integrator.sponge):
             centre = self.bodies.centre_x()
-        fused = ti.static(self.grid.staged)  # the CPU's: the fluid's health in its kick
-        if ti.static(fused):
-            self.health.clear()
-        self.integrator.kick(0.5 * dt, damp, centre, dt, self.health)
+        self.health.clear()
+        self.integrator.kick(0.5 * dt, damp, centre, dt, self.health)  # CPU: the fluid's health
         if ti.static(self.bodies.active):
             self.bodies.kick(0.5 * dt)
-        self.health.measure(fused)
+        self.health.measure(ti.static(self.integrator.fused))
 
     @ti.kernel
     def _pressure_kernel(self):

@@ -158,7 +158,8 @@ class VerletLists:
     @ti.func
     def displacement_stage(self):
         """``moved``: the largest displacement of any particle since the last rebuild
-        (the GPU's pass; the CPU's drift takes it in its own passes)."""
+        (a GPU's step, and lists restored from a checkpoint; the CPU's step takes it in
+        its drift's passes)."""
         ps = self.ps
         count, size = ti.static(reduce_blocks(ps.n))  # blocks that span the threads
         self.moved[None] = 0.0
