@@ -132,8 +132,9 @@ class FluidModel(BoundaryState):
     @ti.func
     def update_density(self, dt):
         """Fluid density and pressure (and each fluid a set to g and the kernel bodies'
-        part, which :meth:`update_forces` adds the pairs to), then the extrapolated wall
-        state.
+        part, which :meth:`update_forces` adds the pairs to), then the walls' and the
+        boundary particles' state and the fluid's force on the latter
+        (:meth:`BoundaryState.boundary_state`).
 
         Summation: rho from the positions. Continuity: rho drifts like a position,
         rho += dt * drho(x_{n+1}, v_{n+1/2}), from the rates of all particles first,
