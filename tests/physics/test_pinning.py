@@ -27,12 +27,22 @@ def _affinity(tid: int) -> set[int] | None:
         return None
 
 
+def _init_pinned(threads: int) -> list[int]:
+    """Initialise Taichi on ``threads`` threads and return the pinned workers, trying
+    up to 3 initialisations: on a loaded machine (the suite's other worker) a probe's
+    workers may not meet in any of a try's probes, and the run then goes unpinned."""
+    for _ in range(3):
+        backend.reset()
+        backend.init("cpu", threads)
+        if pinning.pinned():
+            break
+    return pinning.pinned()
+
+
 def test_every_worker_gets_a_cpu_of_its_own_when_the_run_takes_them_all(monkeypatch) -> None:
     # finding exactly as many workers as threads is what notices a changed thread pool
     monkeypatch.delenv(pinning.SWITCH, raising=False)
-    backend.reset()
-    backend.init("cpu", len(CPUS))
-    workers = pinning.pinned()
+    workers = _init_pinned(len(CPUS))
     assert len(workers) == len(CPUS)
     assert all(tid != os.getpid() for tid in workers)
     assert sorted(cpu for tid in workers for cpu in _affinity(tid)) == CPUS
@@ -61,8 +71,8 @@ def test_pinning_leaves_the_physics_as_it_was(monkeypatch) -> None:
     out = []
     for switch in ("1", "0"):
         monkeypatch.setenv(pinning.SWITCH, switch)
-        backend.reset()
-        sim = Simulation(scene, threads=len(CPUS))
+        assert len(_init_pinned(len(CPUS))) == (len(CPUS) if switch == "1" else 0)
+        sim = Simulation(scene, threads=len(CPUS))  # the same initialisation: kept
         assert len(pinning.pinned()) == (len(CPUS) if switch == "1" else 0)
         for _ in range(40):
             sim.step()
