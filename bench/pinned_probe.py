@@ -14,6 +14,8 @@ import taichi as ti
 
 from snake_taichi.physics import blocks, pinning
 
+PINNED = "PINNED workers="  # the line that says how many workers were pinned (run_probe)
+
 
 def main() -> None:
     script, args = sys.argv[1], sys.argv[2:]
@@ -22,7 +24,7 @@ def main() -> None:
     def pinned_init(*a, **kw):
         out = init(*a, **kw)
         pinning.pin_workers(blocks.threads())
-        print(f"PINNED workers={len(pinning.pinned())}", flush=True)
+        print(f"{PINNED}{len(pinning.pinned())}", flush=True)
         return out
 
     ti.init = pinned_init

@@ -39,9 +39,18 @@ def run_probe(
         "variant": variant,
         "n": n,
         "threads": threads,
-        "pinned": "PINNED workers=" in out.stdout and "PINNED workers=0" not in out.stdout,
+        "pinned_workers": parse_pinned(out.stdout),
         "particle_steps_per_s": parse_probe(out.stdout),
     }
+
+
+def parse_pinned(stdout: str) -> int:
+    """How many of the probe's workers ``bench/pinned_probe.py`` pinned (0: none, or
+    the probe run as it is)."""
+    from bench.pinned_probe import PINNED
+
+    line = next((ln for ln in stdout.splitlines() if ln.startswith(PINNED)), PINNED + "0")
+    return int(line[len(PINNED) :])
 
 
 def probe_markdown(probes: list[dict], rows: list[dict]) -> str:

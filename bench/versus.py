@@ -33,7 +33,7 @@ def versus_rounds(
     """``rounds`` pairs of the dam break (``measure``: the bench's ``run_child``) and
     the probe's tuned variant at about ``n`` fluid particles on ``threads`` threads."""
     got: dict[str, list[float]] = {who: [] for who in WHO}
-    ratios, ratios_pinned = [], []
+    ratios, ratios_pinned, pinned_workers = [], [], []
     with tempfile.TemporaryDirectory() as cache:
         measure("dam_break", n, threads, arch, 1, 1, False, cache)  # compile once
         for k in range(rounds):
@@ -45,6 +45,8 @@ def versus_rounds(
                 else:
                     res = run_probe(probe, TUNED, n, threads, probe_steps, who == "pinned")
                     pair[who] = res["particle_steps_per_s"]
+                    if who == "pinned":  # whether the pinning found the probe's workers
+                        pinned_workers.append(res["pinned_workers"])
             for who in WHO:
                 got[who].append(pair[who])
             ratios.append(pair["ours"] / pair["probe"])
@@ -64,6 +66,7 @@ def versus_rounds(
         "dam_break": got["ours"],
         "probe": got["probe"],
         "probe_pinned": got["pinned"],
+        "probe_pinned_workers": pinned_workers,
         "ratios": ratios,
         "ratio": statistics.median(ratios),
         "ratios_pinned": ratios_pinned,
@@ -82,13 +85,13 @@ def versus_markdown(results: list[dict]) -> str:
     ]
     for r in results:
         each = ", ".join(f"{x:.2f}" for x in r["ratios"])
-        pinned = r.get("ratios_pinned") or [float("nan")]
+        pinned = r["ratios_pinned"]
         lines.append(
             f"| {r['n_fluid']} | {r['threads']} | {r['rounds']} | "
             f"{statistics.median(r['dam_break']) / 1e6:.2f} | "
             f"{statistics.median(r['probe']) / 1e6:.2f} | "
             f"{r['ratio']:.2f} ({min(r['ratios']):.2f} to {max(r['ratios']):.2f}) | {each} | "
-            f"{statistics.median(r.get('probe_pinned') or [float('nan')]) / 1e6:.2f} | "
+            f"{statistics.median(r['probe_pinned']) / 1e6:.2f} | "
             f"{statistics.median(pinned):.2f} ({min(pinned):.2f} to {max(pinned):.2f}) |"
         )
     return "\n".join(lines) + "\n"

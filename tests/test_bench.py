@@ -106,6 +106,7 @@ def test_versus_probe_takes_each_ratio_within_its_round(tmp_path) -> None:
     assert res["ratios"] == [0.5, 0.8, 1.0] and res["ratio"] == 0.8
     assert res["probe"] == [5e6] * 3 and res["probe_pinned"] == [4e6] * 3
     assert res["ratios_pinned"] == [0.625, 1.0, 1.25] and res["ratio_pinned"] == 1.0
+    assert res["probe_pinned_workers"] == [0, 0, 0]  # the stand-in has no ti.init to pin
     table = versus_markdown([res])
     row = "| 100128 | 2 | 3 | 4.00 | 5.00 | 0.80 (0.50 to 1.00) | 0.50, 0.80, 1.00 | 4.00 |"
     assert row + " 1.00 (0.62 to 1.25) |" in table
